@@ -1,0 +1,5 @@
+import sys
+
+from metanav.cli import main
+
+sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the metanav command line (see metanav.cli)."""

@@ -1,0 +1,3 @@
+# The full MetaNav agent (paper Table 5, first row).
+agent:
+  name: metanav

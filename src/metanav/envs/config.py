@@ -1,0 +1,31 @@
+"""Sensor rig and stepping settings shared by every environment (embedded and habitat-sim)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class SensorConfig:
+    """The RGB-D camera and the views taken at each step.
+
+    The paper's camera is 1280×1280, 120° HFOV, 1.5 m above the floor, pitched 30° down
+    (``--preset paper``). The default is 320×320 with the same optics: ray casting costs ~5× less
+    per view than 640² on two cores while objects a few metres away still cover dozens of pixels,
+    which is what detection and fusion need (see ``bench/``).
+    """
+
+    width: int = 320
+    height: int = 320
+    hfov_deg: float = 120.0
+    height_m: float = 1.5
+    tilt_deg: float = -30.0
+    max_depth_m: float = 10.0  # sensor range; farther returns read 0 (invalid), like Habitat's
+    # 3D-Mem's step: forward and ±60° yaw; at the first step 7 views 40° apart (DESIGN §2).
+    views_per_step: int = 3
+    view_spacing_deg: float = 60.0
+    initial_views: int = 7
+    initial_view_spacing_deg: float = 40.0
+    max_step_m: float = 1.0  # the paper's ≤ 1.0 m of movement per step
+    agent_radius_m: float = 0.18
+    agent_height_m: float = 1.5
