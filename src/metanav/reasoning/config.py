@@ -1,4 +1,7 @@
-"""Settings of the reasoning backends (owned by ``metanav.reasoning``)."""
+"""Settings of the reasoning backends (owned by ``metanav.reasoning``).
+
+No API key ever lives here: ``api_key_env`` names the environment variable that holds it.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +10,37 @@ from dataclasses import dataclass
 
 @dataclass
 class ReasoningConfig:
-    backend: str = "offline"  # offline | openai
-    model: str = "gpt-4o"
+    # --- which backend ---------------------------------------------------------------------------
+    backend: str = "offline"  # offline (no key, no network: the project's default) | openai
+    # --- OpenAI-compatible endpoint --------------------------------------------------------------
+    model: str = "gpt-4o"  # the paper's VLM and LLM
+    llm_model: str = ""  # model for the text-only roles (reflection, summary, judge); "" = `model`
+    base_url: str = ""  # "" = $OPENAI_BASE_URL, else the OpenAI API (vLLM: http://host:8000/v1)
+    api_key_env: str = "OPENAI_API_KEY"  # NAME of the variable holding the key (local servers: any)
     image_size: int = 360  # the paper downsamples VLM images to 360×360
+    image_format: str = "jpeg"  # jpeg (small requests) | png (lossless)
+    jpeg_quality: int = 90
+    max_frontier_images: int = 12  # views sent with one scoring prompt (cost bound; the rest text-only)
+    temperature: float = 0.0  # deterministic answers, so a cached rerun equals a live one
+    max_completion_tokens: int = 600  # enough for one JSON object scoring ~20 frontiers with reasons
+    json_mode: bool = True  # ask for response_format={"type": "json_object"} (off for servers without it)
+    timeout_s: float = 60.0  # per HTTP request; GPT-4o answers in ~5 s (paper Table 6)
+    max_retries: int = 4  # on 429 / 5xx / timeouts / connection errors, with our own backoff
+    backoff_base_s: float = 1.0  # delay = min(max, base·2^attempt)·U(0.5, 1), or Retry-After if given
+    backoff_max_s: float = 30.0
+    max_reasks: int = 2  # re-asks after an unusable answer before the documented fallback
+    max_calls: int = 0  # per-run budget of HTTP requests (0 = unlimited); beyond it → fallback
+    max_tokens: int = 0  # per-run budget of prompt+completion tokens (0 = unlimited)
+    seed: int = 0  # jitter seed, so retry timing is reproducible in tests
+    # --- response cache --------------------------------------------------------------------------
+    cache_mode: str = "off"  # off | read-write | record (always ask, store) | replay (stored only)
+    cache_path: str = "outputs/cache/reasoning.sqlite"  # SQLite file keyed by sha256 of the request
+    # --- offline backend -------------------------------------------------------------------------
+    context_radius_m: float = 2.5  # objects this close to a frontier describe what lies beyond it
+    unexplored_prior: float = 0.35  # score floor for a frontier with nothing known around it
+    size_bonus: float = 0.15  # weight of the frontier's size (a larger opening hides more rooms)
+    target_threshold: float = 0.62  # cosine similarity goal↔object to call the target localized
+    reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region
+    reflection_try_bonus: float = 0.35  # added to frontiers named in Try (then clipped to 1)
+    reflection_visit_radius_m: float = 1.5  # positions within this radius count as one revisited place
+    reflection_min_visits: int = 3  # that many visits without gain make a region "to avoid"
