@@ -1,0 +1,64 @@
+"""Gain-based stagnation detection (paper Eq. 5).
+
+g_t = |V_unk^{t−1}| − |V_unk^t| is how much unknown volume step t revealed. The trigger
+
+    Δ_t = 𝟙( #{τ ∈ window : g_τ < ε_gain} ≥ N_stag  ∧  t − t_last ≥ T_cool )
+
+fires when the last N_stag gains were all below ε_gain and at least T_cool steps have passed since the
+previous reflection. Before the first reflection t_last is −∞ (no cooldown applies).
+
+The paper's text says "for N_stag consecutive steps"; its Eq. 5 writes the window τ = t−N_stag … t,
+which has N_stag + 1 terms and would tolerate one good step among them. We follow the text (and the
+issue): N_stag consecutive low-gain steps. The run is not reset by a trigger — Eq. 5 has no such term —
+so while the agent stays stuck, the cooldown alone spaces the reflections T_cool steps apart.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class StagnationDetector:
+    """Feed it |V_unk^t| once per step; it says when to reflect."""
+
+    def __init__(self, epsilon_gain: float, n_stag: int, t_cool: int) -> None:
+        if int(n_stag) < 1:
+            raise ValueError(f"N_stag must be at least 1, got {n_stag}")
+        if int(t_cool) < 0:
+            raise ValueError(f"T_cool must be non-negative, got {t_cool}")
+        if not math.isfinite(epsilon_gain):
+            raise ValueError(f"epsilon_gain must be finite, got {epsilon_gain}")
+        self.epsilon_gain = float(epsilon_gain)
+        self.n_stag = int(n_stag)
+        self.t_cool = int(t_cool)
+        self.reset()
+
+    def reset(self) -> None:
+        self._previous: float | None = None
+        self.low_gain_run = 0
+        self.t_last: int | None = None
+        self.last_gain: float | None = None
+        self.gains: list[float] = []
+
+    def update(self, unknown_volume: float, t: int) -> bool:
+        """Record |V_unk^t| at step t; True when Δ_t fires (the caller then reflects at t)."""
+        if not math.isfinite(unknown_volume) or unknown_volume < 0:
+            raise ValueError(f"unknown volume must be a finite non-negative number, got {unknown_volume}")
+        if self._previous is None:  # no g_t at the first step: nothing to compare with
+            self._previous = float(unknown_volume)
+            self.last_gain = None
+            return False
+        gain = self._previous - float(unknown_volume)
+        self._previous = float(unknown_volume)
+        self.last_gain = gain
+        self.gains.append(gain)
+        self.low_gain_run = self.low_gain_run + 1 if gain < self.epsilon_gain else 0
+        cooled = self.t_last is None or (t - self.t_last) >= self.t_cool
+        if self.low_gain_run >= self.n_stag and cooled:
+            self.t_last = int(t)
+            return True
+        return False
+
+    def rebase(self, unknown_volume: float) -> None:
+        """Forget the previous volume without counting a gain (the map was rebuilt or reset)."""
+        self._previous = float(unknown_volume)
