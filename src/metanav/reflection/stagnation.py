@@ -60,5 +60,12 @@ class StagnationDetector:
         return False
 
     def rebase(self, unknown_volume: float) -> None:
-        """Forget the previous volume without counting a gain (the map was rebuilt or reset)."""
+        """Take |V_unk| as the new reference without counting a gain, and restart the low-gain run.
+
+        Used while the agent walks to a localized target (Algorithm 1 skips Phase 2 then): a stall
+        must be N_stag low-gain steps of *exploration*. The cooldown clock t_last is kept.
+        """
+        if not math.isfinite(unknown_volume) or unknown_volume < 0:
+            raise ValueError(f"unknown volume must be a finite non-negative number, got {unknown_volume}")
         self._previous = float(unknown_volume)
+        self.low_gain_run = 0
