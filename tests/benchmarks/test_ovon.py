@@ -97,3 +97,9 @@ def test_malformed_fields_name_file_episode_and_field() -> None:
     raw = read_json(EASY_CONTENT)
     del raw["goals_by_category"]
     _expect(raw, None, "goals_by_category")
+
+
+def test_path_ending_in_val_unseen_finds_the_easy_hard_parts() -> None:
+    episodes = load_ovon(FIXTURES / "easy_hard" / "val_unseen")
+    assert [e.info["split"] for e in episodes] == ["val_unseen_easy"] * 2 + ["val_unseen_hard"] * 2
+    assert [e.episode_id for e in load_ovon(FIXTURES / "single")] == ["u-0", "u-1"]  # the only split there

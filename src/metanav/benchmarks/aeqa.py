@@ -83,7 +83,7 @@ def _parse_item(f0: Fields, item: Any, index: int, source: str) -> Episode:
         raise f.error(
             f"{path}.{missing}",
             "missing start pose; OpenEQA's file has none — use 3D-Mem's aeqa_questions-184.json "
-            "(or pass it as poses= to load_aeqa)",
+            "(pass it as poses= to load_aeqa, or --poses to metanav dataset-info)",
         )
     start = f.pose_wxyz(item["position"], item["rotation"], f"{path}.position", f"{path}.rotation")
     ref = item.get("reference_path_length")

@@ -107,43 +107,63 @@ def _resolve(path: Path, split: str | None) -> list[tuple[str, Path]]:
     if is_json_file(path):
         return [(split or path.name.split(".")[0], path)]
     if not path.is_dir():
+        parts = SPLIT_PARTS.get(path.name, ())
+        if parts and all(_is_split_folder(path.parent / part) for part in parts):
+            return [(part, path.parent / part) for part in parts]  # ".../val_unseen" in an easy/hard copy
         raise FileNotFoundError(f"HM3D-OVON path not found: {path}")
     if _is_split_folder(path):
         return [(path.name, path)]
     present = sorted(p.name for p in path.iterdir() if _is_split_folder(p))
     if split is None:
+        if len(present) == 1:
+            return [(present[0], path / present[0])]
         raise FileNotFoundError(
             f"{path} holds several HM3D-OVON splits ({', '.join(present) or 'none found'}); choose one with split="
         )
-    if (path / split).is_dir():
+    if _is_split_folder(path / split):
         return [(split, path / split)]
     parts = SPLIT_PARTS.get(split, ())
-    if parts and all((path / part).is_dir() for part in parts):
+    if parts and all(_is_split_folder(path / part) for part in parts):
         return [(part, path / part) for part in parts]
     raise FileNotFoundError(f"split {split!r} not found in {path} (present: {', '.join(present) or 'none'})")
 
 
-def load_ovon(path: str | os.PathLike[str], split: str | None = None) -> list[Episode]:
-    """Load HM3D-OVON episodes from a file, a split folder, or a root folder plus ``split``.
+def ovon_files(path: str | os.PathLike[str], split: str | None = None) -> list[tuple[str, Path]]:
+    """(split name, episode file) pairs a path names, in a deterministic order.
 
-    ``split="val_unseen"`` also accepts copies that name it ``val_unseen_easy`` + ``val_unseen_hard``;
-    each episode's ``info["split"]`` says which folder it came from.
+    A split file with no episodes of its own stands for the ``content/`` folder beside it.
     """
-    episodes: list[Episode] = []
+    out: list[tuple[str, Path]] = []
     for split_name, target in _resolve(Path(path), split):
         files = [target] if target.is_file() else _split_files(target)
         if target.is_file() and target.parent.joinpath("content").is_dir():
-            # the split file names no episodes of its own: they are in the sibling content/ folder
             data = read_json(target)
             if isinstance(data, dict) and not data.get("episodes"):
                 files = json_files_in(target.parent / "content")
         if not files:
             raise FileNotFoundError(f"no HM3D-OVON episode files in {target}")
-        for file in files:
-            data = read_json(file)
-            if not isinstance(data, dict):
-                raise DatasetFormatError(str(file), "expected an object with 'episodes' and 'goals_by_category'")
-            for ep in parse_ovon(data, str(file)):
-                ep.info["split"] = split_name
-                episodes.append(ep)
+        out.extend((split_name, f) for f in files)
+    return out
+
+
+def load_ovon_file(file: Path, split_name: str) -> list[Episode]:
+    data = read_json(file)
+    if not isinstance(data, dict):
+        raise DatasetFormatError(str(file), "expected an object with 'episodes' and 'goals_by_category'")
+    episodes = parse_ovon(data, str(file))
+    for ep in episodes:
+        ep.info["split"] = split_name
+    return episodes
+
+
+def load_ovon(path: str | os.PathLike[str], split: str | None = None) -> list[Episode]:
+    """Load HM3D-OVON episodes from a file, a split folder, or a root folder plus ``split``.
+
+    ``split="val_unseen"`` (or a path ending in ``val_unseen``) also accepts copies that name it
+    ``val_unseen_easy`` + ``val_unseen_hard``; each episode's ``info["split"]`` says which folder it
+    came from.
+    """
+    episodes: list[Episode] = []
+    for split_name, file in ovon_files(path, split):
+        episodes.extend(load_ovon_file(file, split_name))
     return episodes

@@ -1,0 +1,151 @@
+"""``metanav dataset-info``: check a benchmark download before a long run.
+
+Prints one JSON object: how many scenes, episodes and subtasks (by goal type) the files hold, the goal
+categories, the questions (EQA), what the loader dropped and why — and the first problem found, with
+the file, episode and field it is in. Every file is read even after a problem, so the counts cover
+what is usable. Exit status 0 when no problem was found, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from typing import Any
+
+from metanav.benchmarks.errors import DatasetFormatError
+from metanav.types import Episode
+
+NAME = "dataset-info"
+HELP = "check benchmark files (GOAT-Bench, HM3D-OVON, A-EQA): counts as JSON and the first problem found"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--benchmark", required=True, choices=("goat", "ovon", "eqa"))
+    parser.add_argument("path", help="a content file, a split folder (GOAT / OVON) or the questions file (EQA)")
+    parser.add_argument("--split", default=None, help="OVON: split to read when PATH holds several")
+    parser.add_argument("--subset", default=None, help="EQA: the 184-question id list (default: beside the file)")
+    parser.add_argument("--poses", default=None, help="EQA: 3D-Mem's aeqa_questions-184.json with start poses")
+    parser.add_argument("--scenes", default=None, help="HM3D folder: also check every scene's files exist")
+
+
+def _problem(exc: Exception, path: str) -> dict[str, Any]:
+    if isinstance(exc, DatasetFormatError):
+        return exc.to_dict()
+    return {"file": path, "episode": None, "field": None, "problem": str(exc)}
+
+
+def _load_per_file(benchmark: str, path: str, split: str | None) -> tuple[list[Episode], int, list[dict[str, Any]]]:
+    """Episodes of every readable file, the number of files, and the problems (one per bad file)."""
+    from metanav.benchmarks import goat, ovon
+
+    if benchmark == "goat":
+        pairs = [("", f) for f in goat.goat_files(path)]
+    else:
+        pairs = ovon.ovon_files(path, split)
+    episodes: list[Episode] = []
+    problems: list[dict[str, Any]] = []
+    for split_name, file in pairs:
+        try:
+            if benchmark == "goat":
+                episodes.extend(goat.load_goat(file))
+            else:
+                episodes.extend(ovon.load_ovon_file(file, split_name))
+        except (DatasetFormatError, FileNotFoundError) as exc:
+            problems.append(_problem(exc, str(file)))
+    return episodes, len(pairs), problems
+
+
+def _navigation_counts(episodes: list[Episode]) -> dict[str, Any]:
+    by_type = Counter(s.goal_type.value for e in episodes for s in e.subtasks)
+    categories = Counter(s.category for e in episodes for s in e.subtasks)
+    dropped = Counter(d["reason"] for e in episodes for d in e.info.get("dropped_subtasks", []))
+    no_view_points = sum(
+        1 for e in episodes for s in e.subtasks if not any(len(g.view_points) for g in s.goals)
+    )
+    out: dict[str, Any] = {
+        "subtasks": {"total": sum(by_type.values()), **dict(sorted(by_type.items()))},
+        "categories": len(categories),
+        "category_names": sorted(categories),
+        "subtasks_without_view_points": no_view_points,
+    }
+    if dropped:
+        out["dropped_subtasks"] = dict(sorted(dropped.items()))
+    splits = Counter(e.info.get("split") for e in episodes if e.info.get("split"))
+    if splits:
+        out["splits"] = dict(sorted(splits.items()))
+    return out
+
+
+def _question_counts(episodes: list[Episode]) -> dict[str, Any]:
+    by_cat = Counter(s.question_category or "" for e in episodes for s in e.subtasks)
+    targets = Counter(s.category for e in episodes for s in e.subtasks if s.category)
+    return {
+        "questions": {"total": sum(by_cat.values()), "by_category": dict(sorted(by_cat.items()))},
+        "categories": len(by_cat),
+        "category_names": sorted(by_cat),
+        "target_classes": len(targets),
+        "with_reference_path_length": sum(1 for e in episodes if e.reference_path_length is not None),
+    }
+
+
+def _check_scenes(episodes: list[Episode], scenes_dir: str) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    from metanav.envs.habitat_scenes import resolve_scene
+
+    found, semantic, missing = 0, 0, []
+    first: dict[str, Any] | None = None
+    for scene_id in sorted({e.scene_id for e in episodes}):
+        try:
+            paths = resolve_scene(scene_id, scenes_dir)
+        except FileNotFoundError as exc:
+            missing.append(scene_id)
+            first = first or {"file": scenes_dir, "episode": None, "field": "scene_id", "problem": str(exc)}
+            continue
+        found += 1
+        semantic += int(paths.has_semantics)
+        if paths.navmesh is None and first is None:
+            first = {"file": str(paths.glb), "episode": None, "field": "scene_id",
+                     "problem": f"no .basis.navmesh beside {paths.glb.name}"}
+    return {"scenes_found": found, "scenes_with_semantics": semantic, "scenes_missing": missing}, first
+
+
+def dataset_info(
+    benchmark: str,
+    path: str,
+    split: str | None = None,
+    subset: str | None = None,
+    poses: str | None = None,
+    scenes_dir: str | None = None,
+) -> dict[str, Any]:
+    """The report ``metanav dataset-info`` prints (see the module docstring)."""
+    info: dict[str, Any] = {"benchmark": benchmark, "path": str(path)}
+    problems: list[dict[str, Any]] = []
+    episodes: list[Episode] = []
+    try:
+        if benchmark == "eqa":
+            from metanav.benchmarks.aeqa import load_aeqa
+
+            info["files"] = 1
+            episodes = load_aeqa(path, subset=subset, poses=poses)
+        else:
+            episodes, info["files"], problems = _load_per_file(benchmark, path, split)
+    except (DatasetFormatError, FileNotFoundError) as exc:
+        problems.append(_problem(exc, str(path)))
+    info["scenes"] = len({e.scene_id for e in episodes})
+    info["episodes"] = len(episodes)
+    info.update(_question_counts(episodes) if benchmark == "eqa" else _navigation_counts(episodes))
+    if benchmark != "eqa":
+        info["files_with_problems"] = len({p["file"] for p in problems})
+    if scenes_dir:
+        scene_info, scene_problem = _check_scenes(episodes, scenes_dir)
+        info.update(scene_info)
+        if scene_problem is not None:
+            problems.append(scene_problem)
+    info["problem"] = problems[0] if problems else None
+    return info
+
+
+def run(args: argparse.Namespace) -> int:
+    info = dataset_info(args.benchmark, args.path, args.split, args.subset, args.poses, args.scenes)
+    print(json.dumps(info, indent=2, ensure_ascii=False))
+    return 0 if info["problem"] is None else 1

@@ -1,0 +1,82 @@
+"""``metanav dataset-info``: counts as JSON, the first problem, exit status, scene-file checks."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from metanav.benchmarks.common import read_json
+from metanav.cli import main
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "benchmarks"
+
+
+def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, dict]:
+    code = main(["dataset-info", *argv])
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_goat_fixture_counts(capsys: pytest.CaptureFixture[str]) -> None:
+    code, info = _run(capsys, "--benchmark", "goat", str(FIXTURES / "goat" / "val_tiny"))
+    assert code == 0 and info["problem"] is None
+    assert (info["files"], info["scenes"], info["episodes"]) == (2, 2, 3)
+    assert info["subtasks"] == {"total": 9, "description": 3, "image": 2, "object": 4}
+    assert info["dropped_subtasks"] == {"empty lang_desc": 1, "lang_desc longer than 55 words": 1}
+    assert info["category_names"] == ["armchair", "bed", "chair", "sofa", "toilet"]
+
+
+def test_real_goat_and_aeqa_samples(capsys: pytest.CaptureFixture[str], shared_benchmarks: Path) -> None:
+    code, info = _run(capsys, "--benchmark", "goat", str(shared_benchmarks / "goat_bench" / "val_unseen"))
+    assert code == 0 and (info["scenes"], info["episodes"], info["subtasks"]["total"]) == (3, 30, 220)
+    code, info = _run(capsys, "--benchmark", "eqa", str(shared_benchmarks / "aeqa" / "aeqa_questions-184.json"))
+    assert code == 0 and (info["scenes"], info["questions"]["total"], info["categories"]) == (57, 184, 7)
+    code, info = _run(capsys, "--benchmark", "eqa", str(shared_benchmarks / "openeqa"))
+    assert code == 1 and info["problem"]["field"] == "[0].position"  # OpenEQA alone has no start poses
+    code, info = _run(capsys, "--benchmark", "eqa", str(shared_benchmarks / "openeqa"),
+                      "--poses", str(shared_benchmarks / "aeqa" / "aeqa_questions-184.json"))
+    assert code == 0 and info["episodes"] == 184
+
+
+def test_ovon_both_namings(capsys: pytest.CaptureFixture[str]) -> None:
+    code, info = _run(capsys, "--benchmark", "ovon", str(FIXTURES / "ovon" / "easy_hard"), "--split", "val_unseen")
+    assert code == 0 and info["splits"] == {"val_unseen_easy": 2, "val_unseen_hard": 2}
+    code, info = _run(capsys, "--benchmark", "ovon", str(FIXTURES / "ovon" / "single" / "val_unseen"))
+    assert code == 0 and info["episodes"] == 2 and info["categories"] == 2
+
+
+def test_first_problem_and_counts_of_the_good_files(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    split = tmp_path / "val_tiny"
+    shutil.copytree(FIXTURES / "goat" / "val_tiny", split)
+    broken = read_json(split / "content" / "FixtureScnB.json")
+    del broken["episodes"][0]["start_position"]
+    (split / "content" / "FixtureScnB.json").write_text(json.dumps(broken))
+    code, info = _run(capsys, "--benchmark", "goat", str(split))
+    assert code == 1 and info["files_with_problems"] == 1
+    assert info["problem"] == {
+        "file": str(split / "content" / "FixtureScnB.json"), "episode": "0",
+        "field": "episodes[0].start_position", "problem": "missing",
+    }
+    assert info["episodes"] == 2  # the good file still counts
+
+
+def test_missing_path_is_a_problem(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, info = _run(capsys, "--benchmark", "goat", str(tmp_path / "nothing"))
+    assert code == 1 and "not found" in info["problem"]["problem"] and info["episodes"] == 0
+
+
+def test_scene_files_check(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    hm3d = tmp_path / "scene_datasets" / "hm3d"
+    scene = hm3d / "val" / "00001-FixtureScnA"
+    scene.mkdir(parents=True)
+    for name in ("FixtureScnA.basis.glb", "FixtureScnA.basis.navmesh", "FixtureScnA.semantic.glb",
+                 "FixtureScnA.semantic.txt"):
+        (scene / name).write_bytes(b"")
+    (hm3d / "hm3d_annotated_basis.scene_dataset_config.json").write_text("{}")
+    code, info = _run(capsys, "--benchmark", "goat", str(FIXTURES / "goat" / "val_tiny"),
+                      "--scenes", str(tmp_path / "scene_datasets"))
+    assert code == 1 and (info["scenes_found"], info["scenes_with_semantics"]) == (1, 1)
+    assert info["scenes_missing"] == ["hm3d/val/00002-FixtureScnB/FixtureScnB.basis.glb"]
+    assert "FixtureScnB" in info["problem"]["problem"]
