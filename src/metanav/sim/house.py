@@ -1,0 +1,713 @@
+"""Procedural, seeded one-floor houses: rooms joined by doors and hallways, walls, furniture.
+
+A house is built in three passes, each drawing from one ``numpy`` generator seeded by the house seed
+(so a seed always gives the same house):
+
+1. **Layout** — a hallway spine (plus a perpendicular branch in larger houses) with main rooms packed
+   along both sides, and small side rooms (closets, en-suite bathrooms) attached to main rooms so they
+   are reached only through them (dead ends whose contents are only visible from inside).
+2. **Doors and walls** — a door on every room/hallway boundary, extra doors between neighbouring rooms
+   (loops), some narrow; every rectangle edge becomes a wall of the configured thickness, collinear
+   edges are merged and door openings cut out (with a lintel above each door).
+3. **Objects** — per room, categories drawn from the vocabulary's room priors (occasionally one that
+   breaks them), placed against walls, free-standing, mounted on walls or on top of supports, with
+   companions (chairs around a table, nightstands beside a bed). Every instance has a colour, size
+   and material; nothing overlaps another object or blocks a doorway.
+
+Coordinates follow :mod:`metanav.geometry`: y up, floor at y = 0, floor plane (x, z).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from metanav.sim.config import SimConfig
+from metanav.sim.vocabulary import CategorySpec, Vocabulary, load_vocabulary
+
+GRID = 0.05  # layout coordinates are snapped to 5 cm so collinear walls merge exactly
+DOOR_MARGIN_M = 0.3  # door edges keep this far from room corners
+DOOR_ZONE_DEPTH_M = 0.9  # no furniture within this of a door, on both sides
+# Height of the usable top of a support as a fraction of its height (default 1.0).
+SURFACE_TOP = {"sofa": 0.58, "armchair": 0.58, "bed": 0.46, "shelf": 0.2, "bench": 1.0, "toilet": 1.0}
+
+
+def _snap(v: float) -> float:
+    return round(v / GRID) * GRID
+
+
+def scene_id_for_seed(seed: int) -> str:
+    """Scene id of an embedded house (``embedded/seed-00042``); the house is regenerated from it."""
+    return f"embedded/seed-{int(seed):05d}"
+
+
+def seed_from_scene_id(scene_id: str) -> int:
+    prefix = "embedded/seed-"
+    if not scene_id.startswith(prefix) or not scene_id[len(prefix):].isdigit():
+        raise ValueError(f"not an embedded scene id: {scene_id!r} (expected 'embedded/seed-<digits>')")
+    return int(scene_id[len(prefix):])
+
+
+@dataclass
+class Room:
+    room_id: int
+    name: str
+    room_type: str
+    x0: float
+    z0: float
+    x1: float
+    z1: float
+    is_corridor: bool = False
+    parent_room: int | None = None  # side rooms: the room they open into
+
+    @property
+    def center(self) -> np.ndarray:
+        return np.array([(self.x0 + self.x1) / 2.0, 0.0, (self.z0 + self.z1) / 2.0])
+
+    @property
+    def area_m2(self) -> float:
+        return (self.x1 - self.x0) * (self.z1 - self.z0)
+
+    def contains(self, x: float, z: float, margin: float = 0.0) -> bool:
+        return self.x0 + margin <= x <= self.x1 - margin and self.z0 + margin <= z <= self.z1 - margin
+
+    def overlaps(self, other: "Room", eps: float = 1e-6) -> bool:
+        return (
+            self.x0 < other.x1 - eps and other.x0 < self.x1 - eps and self.z0 < other.z1 - eps and other.z0 < self.z1 - eps
+        )
+
+
+@dataclass
+class Door:
+    """An opening in the wall on the line ``x = coord`` (orient "v") or ``z = coord`` (orient "h")."""
+
+    door_id: int
+    orient: str
+    coord: float
+    center: float
+    width: float
+    rooms: tuple[int, int]
+    narrow: bool = False
+
+    @property
+    def position(self) -> np.ndarray:
+        if self.orient == "h":
+            return np.array([self.center, 0.0, self.coord])
+        return np.array([self.coord, 0.0, self.center])
+
+
+@dataclass
+class Box:
+    """Axis-aligned box (walls, lintels, door zones)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def overlaps(self, other: "Box", margin: float = 0.0) -> bool:
+        return bool(np.all(self.lo < other.hi + margin) and np.all(other.lo < self.hi + margin))
+
+
+@dataclass
+class ObjectInstance:
+    instance_id: int
+    object_id: str
+    category: str
+    room_id: int
+    center_xz: np.ndarray  # footprint centre (x, z)
+    base_y: float
+    yaw: float  # radians about +y; the object's front (+z local) faces (sin yaw, 0, cos yaw)
+    dims: np.ndarray  # width (local x), height, depth (local z), metres
+    color: str
+    material: str
+    size_label: str
+    placement: str
+    parent: int | None = None  # instance this stands on or belongs to (support, table of a chair)
+
+    @property
+    def aabb(self) -> Box:
+        w, h, d = self.dims
+        quarter = abs(math.sin(self.yaw)) > 0.5
+        ex, ez = (d, w) if quarter else (w, d)
+        x, z = self.center_xz
+        return Box(np.array([x - ex / 2, self.base_y, z - ez / 2]), np.array([x + ex / 2, self.base_y + h, z + ez / 2]))
+
+    @property
+    def position(self) -> np.ndarray:
+        """3D centre of the bounding box (GOAT-Bench's goal ``position``)."""
+        b = self.aabb
+        return (b.lo + b.hi) / 2.0
+
+    def describe_short(self) -> str:
+        return f"{self.color} {self.category}"
+
+
+@dataclass
+class House:
+    seed: int
+    config: SimConfig
+    rooms: list[Room]
+    doors: list[Door]
+    walls: list[Box]
+    objects: list[ObjectInstance]
+    vocabulary: Vocabulary = field(repr=False, default_factory=load_vocabulary)
+
+    @property
+    def scene_id(self) -> str:
+        return scene_id_for_seed(self.seed)
+
+    @property
+    def wall_height(self) -> float:
+        return self.config.wall_height_m
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) floor-plane corners (x, z) of the house including walls."""
+        t = self.config.wall_thickness_m
+        lo = np.array([min(r.x0 for r in self.rooms), min(r.z0 for r in self.rooms)]) - t
+        hi = np.array([max(r.x1 for r in self.rooms), max(r.z1 for r in self.rooms)]) + t
+        return lo, hi
+
+    @property
+    def area_m2(self) -> float:
+        return float(sum(r.area_m2 for r in self.rooms))
+
+    def room_at(self, point: np.ndarray) -> Room | None:
+        x, z = float(point[0]), float(point[-1])
+        for room in self.rooms:
+            if room.contains(x, z):
+                return room
+        return None
+
+    def room(self, room_id: int) -> Room:
+        return self.rooms[room_id]
+
+    def object_by_instance(self, instance_id: int) -> ObjectInstance:
+        for obj in self.objects:
+            if obj.instance_id == instance_id:
+                return obj
+        raise KeyError(f"no object with instance id {instance_id}")
+
+    def objects_of(self, category: str) -> list[ObjectInstance]:
+        return [o for o in self.objects if o.category == category]
+
+    def categories(self) -> dict[int, str]:
+        """Instance id → category: the semantic sensor's table (ground-truth perception)."""
+        return {o.instance_id: o.category for o in self.objects}
+
+
+# --------------------------------------------------------------------------------------------------
+# 1. Layout
+# --------------------------------------------------------------------------------------------------
+
+
+def _uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return _snap(float(rng.uniform(lo, hi)))
+
+
+def _fits(rect: Room, rooms: list[Room]) -> bool:
+    return not any(rect.overlaps(r) for r in rooms)
+
+
+def _shared_span(a: Room, b: Room) -> tuple[str, float, float, float] | None:
+    """The boundary two touching rectangles share: (orient, coord, start, end), or None."""
+    eps = 1e-6
+    for ax, bx in ((a.x1, b.x0), (a.x0, b.x1)):
+        if abs(ax - bx) < eps:
+            s, e = max(a.z0, b.z0), min(a.z1, b.z1)
+            if e - s > eps:
+                return ("v", ax, s, e)
+    for az, bz in ((a.z1, b.z0), (a.z0, b.z1)):
+        if abs(az - bz) < eps:
+            s, e = max(a.x0, b.x0), min(a.x1, b.x1)
+            if e - s > eps:
+                return ("h", az, s, e)
+    return None
+
+
+def _corridors(rng: np.random.Generator, cfg: SimConfig, n_main: int) -> list[Room]:
+    wc = _uniform(rng, cfg.corridor_width_min_m, cfg.corridor_width_max_m)
+    length = _snap(float(np.clip(n_main * 2.2 * rng.uniform(0.85, 1.15), 6.0, 17.0)))
+    halls = [Room(0, "hallway", "hallway", 0.0, 0.0, length, wc, is_corridor=True)]
+    if n_main >= 6 or rng.random() < 0.3:
+        wb = _uniform(rng, cfg.corridor_width_min_m, cfg.corridor_width_max_m)
+        xj = _uniform(rng, 0.3 * length, 0.7 * length - wb)
+        lb = _uniform(rng, 3.5, 3.5 + 0.6 * n_main)
+        if rng.random() < 0.5:
+            halls.append(Room(1, "hallway", "hallway", xj, wc, xj + wb, wc + lb, is_corridor=True))
+        else:
+            halls.append(Room(1, "hallway", "hallway", xj, -lb, xj + wb, 0.0, is_corridor=True))
+    return halls
+
+
+def _slots_along(hall: Room, side: int) -> tuple[str, float, float, float, int]:
+    """(axis of the hallway, fixed coordinate of the side, start, end, outward sign)."""
+    horizontal = (hall.x1 - hall.x0) >= (hall.z1 - hall.z0)
+    if horizontal:
+        return ("x", hall.z0 if side == 0 else hall.z1, hall.x0, hall.x1, -1 if side == 0 else 1)
+    return ("z", hall.x0 if side == 0 else hall.x1, hall.z0, hall.z1, -1 if side == 0 else 1)
+
+
+def _pack_side(rng: np.random.Generator, cfg: SimConfig, hall: Room, side: int, rooms: list[Room], limit: int) -> list[Room]:
+    axis, fixed, start, end, sign = _slots_along(hall, side)
+    placed: list[Room] = []
+    pos = start - _snap(float(rng.uniform(0.0, 0.8)))
+    while pos < end - 1.6 and len(placed) < limit:
+        accepted = None
+        for _ in range(4):
+            w = _uniform(rng, cfg.room_size_min_m, cfg.room_size_max_m)
+            d = _uniform(rng, cfg.room_size_min_m, cfg.room_size_max_m)
+            a0, a1 = pos, pos + w
+            if min(a1, end) - max(a0, start) < 1.6:  # too little of it touches the hallway for a door
+                break
+            b0, b1 = (fixed - d, fixed) if sign < 0 else (fixed, fixed + d)
+            rect = Room(-1, "", "", a0, b0, a1, b1) if axis == "x" else Room(-1, "", "", b0, a0, b1, a1)
+            if _fits(rect, rooms + placed):
+                accepted = rect
+                break
+        if accepted is None:
+            pos += 0.5
+            continue
+        placed.append(accepted)
+        pos = (accepted.x1 if axis == "x" else accepted.z1)
+    return placed
+
+
+def _side_room(rng: np.random.Generator, cfg: SimConfig, parent: Room, rooms: list[Room]) -> Room | None:
+    for _ in range(12):
+        side = int(rng.integers(4))
+        w = _uniform(rng, cfg.side_room_size_min_m, cfg.side_room_size_max_m)
+        d = _uniform(rng, cfg.side_room_size_min_m, cfg.side_room_size_max_m)
+        if side in (0, 1):  # north / south of the parent, along x
+            if parent.x1 - parent.x0 < w:
+                continue
+            x0 = _uniform(rng, parent.x0, parent.x1 - w)
+            z0, z1 = (parent.z0 - d, parent.z0) if side == 0 else (parent.z1, parent.z1 + d)
+            rect = Room(-1, "", "", x0, z0, x0 + w, z1)
+        else:
+            if parent.z1 - parent.z0 < w:
+                continue
+            z0 = _uniform(rng, parent.z0, parent.z1 - w)
+            x0, x1 = (parent.x0 - d, parent.x0) if side == 2 else (parent.x1, parent.x1 + d)
+            rect = Room(-1, "", "", x0, z0, x1, z0 + w)
+        if _fits(rect, rooms):
+            rect.parent_room = parent.room_id
+            return rect
+    return None
+
+
+def _assign_types(rng: np.random.Generator, vocab: Vocabulary, mains: list[Room], sides: list[Room]) -> None:
+    base = ["living room", "kitchen", "bedroom", "bathroom"]
+    extra_types = ["bedroom", "dining room", "office", "bathroom", "laundry room", "bedroom"]
+    weights = np.array([0.3, 0.2, 0.2, 0.12, 0.08, 0.1])
+    types = base[: len(mains)]
+    while len(types) < len(mains):
+        types.append(extra_types[int(rng.choice(len(extra_types), p=weights / weights.sum()))])
+    # larger rooms get the types that are usually larger (with noise, so priors only usually hold)
+    typical = {t: sum(vocab.rooms[t].size_range) for t in types}
+    types.sort(key=lambda t: typical[t] + rng.uniform(0, 1.2), reverse=True)
+    for room, rtype in zip(sorted(mains, key=lambda r: -r.area_m2), types):
+        room.room_type = rtype
+    for room in sides:
+        room.room_type = str(rng.choice(["closet", "bathroom", "laundry room"], p=[0.5, 0.32, 0.18]))
+    counts: dict[str, int] = {}
+    total = {t: sum(1 for r in mains + sides if r.room_type == t) for t in vocab.rooms}
+    for room in mains + sides:
+        counts[room.room_type] = counts.get(room.room_type, 0) + 1
+        suffix = f" {counts[room.room_type]}" if total[room.room_type] > 1 else ""
+        room.name = room.room_type + suffix
+
+
+def _layout(rng: np.random.Generator, cfg: SimConfig, vocab: Vocabulary) -> list[Room]:
+    if cfg.min_rooms < 1 or cfg.max_rooms < cfg.min_rooms:
+        raise ValueError(f"sim.min_rooms/max_rooms must satisfy 1 <= min <= max, got {cfg.min_rooms}, {cfg.max_rooms}")
+    n_rooms = int(rng.integers(cfg.min_rooms, cfg.max_rooms + 1))
+    n_side = int(round(n_rooms * cfg.side_room_fraction * rng.uniform(0.5, 1.5)))
+    n_side = min(n_side, n_rooms - min(n_rooms, 3))
+    n_main = n_rooms - n_side
+    halls = _corridors(rng, cfg, n_main)
+    rooms: list[Room] = list(halls)
+    mains: list[Room] = []
+    sides_order = [(h, s) for h in halls for s in (0, 1)]
+    order = rng.permutation(len(sides_order))
+    for _round in range(2):
+        for idx in order:
+            hall, side = sides_order[int(idx)]
+            if len(mains) >= n_main:
+                break
+            new = _pack_side(rng, cfg, hall, side, rooms, n_main - len(mains))
+            rooms += new
+            mains += new
+    for i, room in enumerate(rooms):
+        room.room_id = i
+    n_side = n_rooms - len(mains)  # rooms that found no hallway slot become side rooms
+    sides: list[Room] = []
+    for _ in range(n_side * 3):
+        if len(sides) >= n_side or not mains:
+            break
+        parent = mains[int(rng.integers(len(mains)))]
+        new_room = _side_room(rng, cfg, parent, rooms)
+        if new_room is not None:
+            new_room.room_id = len(rooms)
+            rooms.append(new_room)
+            sides.append(new_room)
+    _assign_types(rng, vocab, mains, sides)
+    return rooms
+
+
+# --------------------------------------------------------------------------------------------------
+# 2. Doors and walls
+# --------------------------------------------------------------------------------------------------
+
+
+def _door_on(rng: np.random.Generator, cfg: SimConfig, a: Room, b: Room, door_id: int, width: float | None = None) -> Door | None:
+    span = _shared_span(a, b)
+    if span is None:
+        return None
+    orient, coord, s, e = span
+    narrow = width is None and rng.random() < cfg.narrow_door_prob
+    if width is None:
+        width = cfg.narrow_door_width_m if narrow else _uniform(rng, cfg.door_width_min_m, cfg.door_width_max_m)
+    lo = s + DOOR_MARGIN_M + cfg.wall_thickness_m / 2 + width / 2
+    hi = e - DOOR_MARGIN_M - cfg.wall_thickness_m / 2 - width / 2
+    if hi < lo:
+        return None
+    center = float(rng.uniform(lo, hi))
+    return Door(door_id, orient, coord, center, width, (a.room_id, b.room_id), narrow)
+
+
+def _connected(n: int, edges: list[tuple[int, int]]) -> bool:
+    parent = list(range(n))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in edges:
+        parent[find(a)] = find(b)
+    return len({find(i) for i in range(n)}) == 1
+
+
+def _doors(rng: np.random.Generator, cfg: SimConfig, rooms: list[Room]) -> list[Door]:
+    doors: list[Door] = []
+    halls = [r for r in rooms if r.is_corridor]
+    for i, ha in enumerate(halls):  # hallway junctions: open over the narrower hallway's width
+        for hb in halls[i + 1:]:
+            span = _shared_span(ha, hb)
+            if span is not None:
+                width = span[3] - span[2] - cfg.wall_thickness_m
+                doors.append(Door(len(doors), span[0], span[1], (span[2] + span[3]) / 2, width, (ha.room_id, hb.room_id)))
+    loop_doors: list[Door] = []
+    rest = [r for r in rooms if not r.is_corridor]
+    for i, a in enumerate(rest):  # extra doors between neighbouring main rooms make loops
+        for b in rest[i + 1:]:
+            if a.parent_room is None and b.parent_room is None and rng.random() < cfg.loop_door_prob:
+                door = _door_on(rng, cfg, a, b, -1)
+                if door is not None:
+                    loop_doors.append(door)
+    for room in rest:
+        if room.parent_room is not None:
+            door = _door_on(rng, cfg, room, rooms[room.parent_room], -1)
+            if door is not None:
+                doors.append(door)
+            continue
+        has_loop = any(room.room_id in d.rooms for d in loop_doors)
+        skip = has_loop and rng.random() < cfg.corridor_door_skip_prob
+        candidates = [h for h in halls if _shared_span(room, h) is not None]
+        if candidates and not skip:
+            door = _door_on(rng, cfg, room, candidates[int(rng.integers(len(candidates)))], -1)
+            if door is not None:
+                doors.append(door)
+    doors += loop_doors
+    # make sure every room is reachable: add hallway doors to rooms that are cut off
+    for room in rest:
+        if _connected(len(rooms), [d.rooms for d in doors]):
+            break
+        if room.parent_room is None:
+            for hall in halls:
+                door = _door_on(rng, cfg, room, hall, -1)
+                if door is not None:
+                    doors.append(door)
+                    break
+    for i, door in enumerate(doors):
+        door.door_id = i
+    return doors
+
+
+def _merge_intervals(items: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    merged: list[list[float]] = []
+    for s, e in sorted(items):
+        if merged and s <= merged[-1][1] + 1e-6:
+            merged[-1][1] = max(merged[-1][1], e)
+        else:
+            merged.append([s, e])
+    return [(s, e) for s, e in merged]
+
+
+def _walls(cfg: SimConfig, rooms: list[Room], doors: list[Door]) -> list[Box]:
+    """Every rectangle edge is a wall; collinear edges merge; door openings are cut with a lintel."""
+    t, h, dh = cfg.wall_thickness_m, cfg.wall_height_m, cfg.door_height_m
+    lines: dict[tuple[str, int], list[tuple[float, float]]] = {}
+    for r in rooms:
+        lines.setdefault(("h", round(r.z0 / GRID)), []).append((r.x0, r.x1))
+        lines.setdefault(("h", round(r.z1 / GRID)), []).append((r.x0, r.x1))
+        lines.setdefault(("v", round(r.x0 / GRID)), []).append((r.z0, r.z1))
+        lines.setdefault(("v", round(r.x1 / GRID)), []).append((r.z0, r.z1))
+    boxes: list[Box] = []
+
+    def add(orient: str, c: float, a0: float, a1: float, y0: float, y1: float) -> None:
+        if a1 - a0 <= 1e-6:
+            return
+        if orient == "h":
+            boxes.append(Box(np.array([a0, y0, c - t / 2]), np.array([a1, y1, c + t / 2])))
+        else:
+            boxes.append(Box(np.array([c - t / 2, y0, a0]), np.array([c + t / 2, y1, a1])))
+
+    for (orient, key), spans in sorted(lines.items()):
+        c = key * GRID
+        cuts = sorted(
+            (d.center - d.width / 2, d.center + d.width / 2)
+            for d in doors
+            if d.orient == orient and round(d.coord / GRID) == key
+        )
+        for s, e in _merge_intervals(spans):
+            pieces = [[s - t / 2, e + t / 2]]  # outer ends overlap the perpendicular walls at corners
+            for c0, c1 in cuts:
+                if c1 <= s or c0 >= e:
+                    continue
+                last = pieces.pop()
+                pieces += [[last[0], c0], [c1, last[1]]]
+                add(orient, c, c0, c1, dh, h)  # lintel
+            for a0, a1 in pieces:
+                add(orient, c, a0, a1, 0.0, h)
+    return boxes
+
+
+# --------------------------------------------------------------------------------------------------
+# 3. Objects
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Placer:
+    rng: np.random.Generator
+    cfg: SimConfig
+    vocab: Vocabulary
+    rooms: list[Room]
+    door_zones: list[Box]
+    objects: list[ObjectInstance] = field(default_factory=list)
+
+    def interior(self, room: Room) -> tuple[float, float, float, float]:
+        g = self.cfg.wall_thickness_m / 2 + 0.03
+        return room.x0 + g, room.z0 + g, room.x1 - g, room.z1 - g
+
+    def attributes(self, spec: CategorySpec) -> tuple[np.ndarray, str, str, str]:
+        scale = float(self.rng.uniform(0.8, 1.25))
+        label = "small" if scale < 0.92 else ("large" if scale > 1.1 else "medium")
+        dims = np.array(spec.size) * scale
+        color = str(self.rng.choice(spec.colors))
+        material = str(self.rng.choice(spec.materials))
+        return dims, color, material, label
+
+    def free_of_collisions(self, obj: ObjectInstance, allow: set[int]) -> bool:
+        box = obj.aabb
+        x0, z0, x1, z1 = self.interior(self.rooms[obj.room_id])
+        if obj.placement != "surface" and not (box.lo[0] >= x0 - 1e-6 and box.hi[0] <= x1 + 1e-6 and box.lo[2] >= z0 - 1e-6 and box.hi[2] <= z1 + 1e-6):
+            return False
+        spec = self.vocab.category(obj.category)
+        if not spec.walkable:
+            if any(box.overlaps(z) for z in self.door_zones):
+                return False
+            if self.rooms[obj.room_id].is_corridor and obj.placement in ("wall", "free"):
+                hall = self.rooms[obj.room_id]
+                if min(hall.x1 - hall.x0, hall.z1 - hall.z0) - min(box.hi[0] - box.lo[0], box.hi[2] - box.lo[2]) < 0.9:
+                    return False
+        for other in self.objects:
+            if other.instance_id in allow or (spec.walkable != self.vocab.category(other.category).walkable):
+                continue
+            if box.overlaps(other.aabb, margin=-0.005):
+                return False
+        return True
+
+    def new(self, spec: CategorySpec, room: Room, center: tuple[float, float], base_y: float, yaw: float,
+            attrs: tuple[np.ndarray, str, str, str], placement: str, parent: int | None) -> ObjectInstance:
+        iid = len(self.objects) + 1
+        return ObjectInstance(
+            iid, f"{spec.name.replace(' ', '_')}_{iid}", spec.name, room.room_id, np.array(center, dtype=float),
+            float(base_y), float(yaw), attrs[0], attrs[1], attrs[2], attrs[3], placement, parent,
+        )
+
+    def commit(self, obj: ObjectInstance, allow: set[int]) -> ObjectInstance | None:
+        if self.free_of_collisions(obj, allow):
+            self.objects.append(obj)
+            return obj
+        return None
+
+    # --- placements ---------------------------------------------------------------------------
+    def against_wall(self, spec: CategorySpec, room: Room, mounted: bool) -> ObjectInstance | None:
+        attrs = self.attributes(spec)
+        w, h, d = attrs[0]
+        x0, z0, x1, z1 = self.interior(room)
+        for _ in range(25):
+            side = int(self.rng.integers(4))
+            yaw = (0.0, math.pi, math.pi / 2, -math.pi / 2)[side]
+            if side in (0, 1):
+                if x1 - x0 < w:
+                    continue
+                cx = float(self.rng.uniform(x0 + w / 2, x1 - w / 2))
+                cz = z0 + d / 2 if side == 0 else z1 - d / 2
+            else:
+                if z1 - z0 < w:
+                    continue
+                cz = float(self.rng.uniform(z0 + w / 2, z1 - w / 2))
+                cx = x0 + d / 2 if side == 2 else x1 - d / 2
+            base = float(self.rng.uniform(*spec.mount_height)) if mounted else 0.0
+            obj = self.new(spec, room, (cx, cz), base, yaw, attrs, "mounted" if mounted else "wall", None)
+            if self.commit(obj, set()):
+                return obj
+        return None
+
+    def free_standing(self, spec: CategorySpec, room: Room) -> ObjectInstance | None:
+        attrs = self.attributes(spec)
+        x0, z0, x1, z1 = self.interior(room)
+        margin = 0.25 if spec.walkable else 0.75
+        for _ in range(25):
+            yaw = float(self.rng.choice([0.0, math.pi / 2]))
+            w, _, d = attrs[0]
+            ex, ez = (d, w) if yaw else (w, d)
+            lo_x, hi_x = x0 + margin + ex / 2, x1 - margin - ex / 2
+            lo_z, hi_z = z0 + margin + ez / 2, z1 - margin - ez / 2
+            if hi_x < lo_x or hi_z < lo_z:
+                continue
+            c = (float(self.rng.uniform(lo_x, hi_x)), float(self.rng.uniform(lo_z, hi_z)))
+            obj = self.new(spec, room, c, 0.0, yaw, attrs, "free", None)
+            if self.commit(obj, set()):
+                return obj
+        return None
+
+    def on_top(self, spec: CategorySpec, room: Room, support: ObjectInstance | None = None) -> ObjectInstance | None:
+        if support is None:
+            options = [o for o in self.objects if o.room_id == room.room_id and o.category in spec.supports]
+            if not options:
+                return None
+            support = options[int(self.rng.integers(len(options)))]
+        attrs = self.attributes(spec)
+        w, _, d = attrs[0]
+        sw, sh, sd = support.dims
+        if w > sw * 0.95 or d > sd * 0.95:
+            attrs = (attrs[0] * min(0.9 * sw / w, 0.9 * sd / d), *attrs[1:])
+            w, _, d = attrs[0]
+        top = support.base_y + sh * SURFACE_TOP.get(support.category, 1.0)
+        c, s = math.cos(support.yaw), math.sin(support.yaw)
+        for _ in range(15):
+            lx = float(self.rng.uniform(-(sw - w) / 2, (sw - w) / 2))
+            lz = float(self.rng.uniform(-(sd - d) / 2, (sd - d) / 2))
+            if support.category == "bed":
+                lz = -0.33 * sd
+            elif support.category in ("sofa", "armchair"):
+                lz = -0.1 * sd
+            # local -> world with the support's yaw (R_y: local x -> (cos, 0, -sin), local z -> (sin, 0, cos))
+            wx = support.center_xz[0] + c * lx + s * lz
+            wz = support.center_xz[1] - s * lx + c * lz
+            obj = self.new(spec, room, (wx, wz), top, support.yaw, attrs, "surface", support.instance_id)
+            if self.commit(obj, {support.instance_id}):
+                return obj
+        return None
+
+    def companion(self, parent: ObjectInstance, name: str, mode: str) -> None:
+        spec = self.vocab.category(name)
+        room = self.rooms[parent.room_id]
+        if mode == "on":
+            self.on_top(spec, room, parent)
+            return
+        w, _, d = parent.dims
+        fwd = np.array([math.sin(parent.yaw), math.cos(parent.yaw)])
+        right = np.array([math.cos(parent.yaw), -math.sin(parent.yaw)])
+        attrs = self.attributes(spec)
+        cw, _, cd = attrs[0]
+        poses: list[tuple[np.ndarray, float]] = []
+        if mode == "sides":
+            for sgn in (-1, 1):
+                poses.append((parent.center_xz + right * sgn * (w / 2 + cw / 2 + 0.05) + fwd * (cd / 2 - d / 2), parent.yaw))
+        elif mode == "front":
+            gap = {"office chair": -0.15, "rug": -0.2}.get(name, 0.35)
+            facing = parent.yaw + (math.pi if name in ("office chair", "stool") else 0.0)
+            poses.append((parent.center_xz + fwd * (d / 2 + gap + cd / 2), facing))
+        elif mode == "around":
+            per_side = max(1, int(w // 0.65))
+            for sgn in (-1, 1):
+                for k in range(per_side):
+                    off = (k + 0.5) / per_side * w - w / 2
+                    poses.append((parent.center_xz + right * off + fwd * sgn * (d / 2 + cd / 2 - 0.12), parent.yaw + (math.pi if sgn > 0 else 0.0)))
+        for center, yaw in poses:
+            if mode == "sides" and self.rng.random() > 0.8:
+                continue
+            yaw = _snap_yaw(yaw)
+            obj = self.new(spec, room, (float(center[0]), float(center[1])), 0.0, yaw, attrs, "wall" if mode == "sides" else "free", parent.instance_id)
+            self.commit(obj, {parent.instance_id})
+
+
+def _snap_yaw(yaw: float) -> float:
+    quarter = round(yaw / (math.pi / 2))
+    return ((quarter + 2) % 4 - 2) * (math.pi / 2)
+
+
+def _door_zones(cfg: SimConfig, doors: list[Door]) -> list[Box]:
+    zones = []
+    for d in doors:
+        half_w, depth = d.width / 2 + 0.15, DOOR_ZONE_DEPTH_M + cfg.wall_thickness_m / 2
+        if d.orient == "h":
+            zones.append(Box(np.array([d.center - half_w, 0.0, d.coord - depth]), np.array([d.center + half_w, cfg.door_height_m, d.coord + depth])))
+        else:
+            zones.append(Box(np.array([d.coord - depth, 0.0, d.center - half_w]), np.array([d.coord + depth, cfg.door_height_m, d.center + half_w])))
+    return zones
+
+
+_ORDER = {"free": 0, "wall": 1, "mounted": 2, "surface": 3}
+
+
+def _furnish(rng: np.random.Generator, cfg: SimConfig, vocab: Vocabulary, rooms: list[Room], doors: list[Door]) -> list[ObjectInstance]:
+    placer = _Placer(rng, cfg, vocab, rooms, _door_zones(cfg, doors))
+    specs = sorted(vocab.categories.values(), key=lambda s: (_ORDER[s.placement], -s.size[0] * s.size[2]))
+    for room in rooms:
+        for spec in specs:
+            prior = spec.rooms.get(room.room_type)
+            if prior is None or rng.random() >= prior[0]:
+                continue
+            for _ in range(int(rng.integers(prior[1], prior[2] + 1))):
+                _place(placer, spec, room)
+        if rng.random() < cfg.prior_violation_prob:  # a fridge in the office: priors only usually hold
+            odd = [s for s in specs if room.room_type not in s.rooms and s.placement in ("wall", "surface") and s.size[0] < 1.3]
+            _place(placer, odd[int(rng.integers(len(odd)))], room)
+    return placer.objects
+
+
+def _place(placer: _Placer, spec: CategorySpec, room: Room) -> None:
+    if spec.placement == "surface":
+        obj = placer.on_top(spec, room)
+    elif spec.placement == "free":
+        obj = placer.free_standing(spec, room)
+    else:
+        obj = placer.against_wall(spec, room, mounted=spec.placement == "mounted")
+    if obj is None:
+        return
+    for name, mode, prob in spec.companions:
+        if placer.rng.random() < prob:
+            placer.companion(obj, name, mode)
+
+
+def generate_house(seed: int, config: SimConfig | None = None) -> House:
+    """The house of a seed: identical for identical (seed, config), different across seeds."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"house seed must be a non-negative integer, got {seed!r}")
+    cfg = config if config is not None else SimConfig()
+    vocab = load_vocabulary()
+    rng = np.random.default_rng([int(seed), 0x4855])
+    rooms = _layout(rng, cfg, vocab)
+    doors = _doors(rng, cfg, rooms)
+    walls = _walls(cfg, rooms, doors)
+    objects = _furnish(rng, cfg, vocab, rooms, doors)
+    return House(int(seed), cfg, rooms, doors, walls, objects, vocab)

@@ -1,0 +1,275 @@
+"""The ground-truth navigable map of a house: where the agent's body fits, geodesic distances, paths.
+
+* **Obstacles** are measured from the meshes themselves: a ray cast straight up from under the floor
+  at every grid cell hits the lowest wall or object part above it; the cell is blocked when that hit
+  is below the agent's height (table tops block, pictures above head height do not, rugs are left
+  out). Cells outside every room are blocked.
+* **Navigable** = free cells farther than the agent radius from any blocked cell (erosion by the
+  radius, through a Euclidean distance transform), restricted to the largest connected component.
+* **Geodesic distance** is a fast-marching distance field (scikit-fmm) from the goal cells over the
+  navigable mask, cached per goal set. It is never shorter than the straight line (clamped, since
+  a discretised field may undershoot by a few millimetres).
+* **Shortest paths** descend that field cell by cell (every FMM value was computed from a smaller
+  neighbour, so descent cannot get stuck) and are then string-pulled: a shortcut is only taken when
+  every sample along it lies on navigable cells, so movement along a path never crosses a wall.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import numpy as np
+import open3d as o3d
+import skfmm
+from scipy import ndimage
+
+from metanav.sim.house import House
+from metanav.sim.meshes import KIND_OBJECT, KIND_WALL, SceneMesh, build_scene_mesh
+from metanav.sim.render import make_raycasting_scene
+
+_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+_FIELD_CACHE = 24
+
+
+class NavMap:
+    """Navigable grid at agent radius with geodesic queries. Rows index z, columns index x."""
+
+    def __init__(
+        self,
+        house: House,
+        agent_radius_m: float = 0.18,
+        agent_height_m: float = 1.5,
+        resolution_m: float | None = None,
+        mesh: SceneMesh | None = None,
+    ) -> None:
+        if agent_radius_m < 0 or agent_height_m <= 0:
+            raise ValueError(f"agent radius must be >= 0 and height > 0, got {agent_radius_m}, {agent_height_m}")
+        self.house = house
+        self.resolution = float(resolution_m if resolution_m is not None else house.config.navmap_resolution_m)
+        if self.resolution <= 0:
+            raise ValueError(f"navmap resolution must be positive, got {self.resolution}")
+        self.agent_radius = float(agent_radius_m)
+        self.agent_height = float(agent_height_m)
+        lo, hi = house.bounds
+        self.origin = lo.astype(np.float64)  # (x, z) of the corner of cell (0, 0)
+        self.shape = (int(np.ceil((hi[1] - lo[1]) / self.resolution)), int(np.ceil((hi[0] - lo[0]) / self.resolution)))
+        mesh = mesh if mesh is not None else build_scene_mesh(house)
+        self.free = self._free_cells(mesh)
+        clearance = ndimage.distance_transform_edt(self.free) * self.resolution
+        navigable = clearance > self.agent_radius
+        labels, count = ndimage.label(navigable, structure=np.ones((3, 3)))
+        if count == 0:
+            raise ValueError(f"house {house.seed} has no navigable space at agent radius {agent_radius_m} m")
+        sizes = np.bincount(labels.ravel())[1:]
+        self.navigable = labels == (int(np.argmax(sizes)) + 1)
+        self.clearance = clearance
+        # for every cell, the nearest navigable cell (snapping targets onto navigable space)
+        _, idx = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
+        self._nearest = idx
+        self._fields: OrderedDict[tuple, np.ndarray] = OrderedDict()
+
+    # ---- construction ---------------------------------------------------------------------------
+    def _cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
+        xs = self.origin[0] + (np.arange(self.shape[1]) + 0.5) * self.resolution
+        zs = self.origin[1] + (np.arange(self.shape[0]) + 0.5) * self.resolution
+        return np.meshgrid(xs, zs)
+
+    def _free_cells(self, mesh: SceneMesh) -> np.ndarray:
+        obstacles = np.nonzero((mesh.kind == KIND_WALL) | (mesh.kind == KIND_OBJECT))[0]
+        scene = make_raycasting_scene(mesh.select(obstacles))
+        gx, gz = self._cell_centers()
+        rays = np.zeros(gx.shape + (6,), dtype=np.float32)
+        start_y = -0.05
+        rays[..., 0], rays[..., 1], rays[..., 2] = gx, start_y, gz
+        rays[..., 4] = 1.0
+        t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+        blocked = (start_y + t_hit) < self.agent_height  # inf (no hit) compares False
+        inside = np.zeros(self.shape, dtype=bool)
+        for room in self.house.rooms:
+            inside |= (gx >= room.x0) & (gx <= room.x1) & (gz >= room.z0) & (gz <= room.z1)
+        return inside & ~blocked
+
+    # ---- coordinates ------------------------------------------------------------------------------
+    def to_cell(self, point: np.ndarray) -> tuple[int, int]:
+        """(row, col) of the cell containing a world point (x, y, z) or floor point (x, z), clamped."""
+        p = np.asarray(point, dtype=np.float64).reshape(-1)
+        x, z = p[0], p[-1]
+        col = int(np.clip(np.floor((x - self.origin[0]) / self.resolution), 0, self.shape[1] - 1))
+        row = int(np.clip(np.floor((z - self.origin[1]) / self.resolution), 0, self.shape[0] - 1))
+        return row, col
+
+    def to_world(self, cell: tuple[int, int]) -> np.ndarray:
+        row, col = cell
+        return np.array(
+            [self.origin[0] + (col + 0.5) * self.resolution, 0.0, self.origin[1] + (row + 0.5) * self.resolution]
+        )
+
+    def is_navigable(self, point: np.ndarray) -> bool:
+        p = np.asarray(point, dtype=np.float64).reshape(-1)
+        x, z = p[0], p[-1]
+        lo = self.origin
+        hi = self.origin + np.array([self.shape[1], self.shape[0]]) * self.resolution
+        if not (lo[0] <= x < hi[0] and lo[1] <= z < hi[1]):
+            return False
+        return bool(self.navigable[self.to_cell(p)])
+
+    def snap(self, point: np.ndarray) -> np.ndarray:
+        """The centre of the navigable cell nearest to ``point`` (y = floor)."""
+        r, c = self.to_cell(point)
+        return self.to_world((int(self._nearest[0, r, c]), int(self._nearest[1, r, c])))
+
+    def navigable_points(self) -> np.ndarray:
+        rows, cols = np.nonzero(self.navigable)
+        xs = self.origin[0] + (cols + 0.5) * self.resolution
+        zs = self.origin[1] + (rows + 0.5) * self.resolution
+        return np.stack([xs, np.zeros_like(xs), zs], axis=1)
+
+    @property
+    def navigable_area_m2(self) -> float:
+        return float(self.navigable.sum() * self.resolution**2)
+
+    # ---- geodesics --------------------------------------------------------------------------------
+    def _snapped_cells(self, goals: list[np.ndarray]) -> tuple[tuple[int, int], ...]:
+        cells = set()
+        for g in goals:
+            r, c = self.to_cell(g)
+            cells.add((int(self._nearest[0, r, c]), int(self._nearest[1, r, c])))
+        return tuple(sorted(cells))
+
+    def distance_field(self, goals: list[np.ndarray]) -> np.ndarray:
+        """Geodesic distance (m) from every cell to the nearest goal cell; inf where unreachable."""
+        if len(goals) == 0:
+            raise ValueError("geodesic distance needs at least one goal")
+        key = self._snapped_cells(goals)
+        if key in self._fields:
+            self._fields.move_to_end(key)
+            return self._fields[key]
+        phi = np.ones(self.shape)
+        rows, cols = zip(*key)
+        phi[list(rows), list(cols)] = -1.0
+        dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.resolution)
+        field = np.ma.filled(dist, np.inf).astype(np.float64) + self.resolution / 2
+        field[list(rows), list(cols)] = 0.0
+        field[~self.navigable] = np.inf
+        self._fields[key] = field
+        if len(self._fields) > _FIELD_CACHE:
+            self._fields.popitem(last=False)
+        return field
+
+    def geodesic_distance(self, start: np.ndarray, goals: list[np.ndarray]) -> float:
+        """Shortest navigable distance from ``start`` to the nearest goal (inf if none reachable)."""
+        field = self.distance_field(goals)
+        start = np.asarray(start, dtype=np.float64).reshape(-1)
+        snapped = self.snap(start)
+        value = float(field[self.to_cell(snapped)])
+        if not np.isfinite(value):
+            return float("inf")
+        value += float(np.hypot(*(start[[0, -1]] - snapped[[0, 2]])))
+        straight = min(float(np.hypot(*(start[[0, -1]] - np.asarray(g, float).reshape(-1)[[0, -1]]))) for g in goals)
+        return max(value, straight)
+
+    def _descend(self, field: np.ndarray, cell: tuple[int, int]) -> list[tuple[int, int]]:
+        path = [cell]
+        h, w = self.shape
+        diag = np.sqrt(2.0) * self.resolution
+        for _ in range(h * w):
+            r, c = path[-1]
+            if field[r, c] <= 0.0:
+                break
+            best, best_val = None, field[r, c]
+            for dr, dc in _NEIGHBOURS:
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < h and 0 <= cc < w:
+                    # compare by value reached; diagonal moves only between navigable cells
+                    val = field[rr, cc] + (0.0 if dr == 0 or dc == 0 else 1e-9 * diag)
+                    if val < best_val and (dr == 0 or dc == 0 or (self.navigable[r, cc] and self.navigable[rr, c])):
+                        best, best_val = (rr, cc), val
+            if best is None:
+                break
+            path.append(best)
+        return path
+
+    def segment_clear(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """True when every sample along the floor segment a→b (spacing ≤ res/3) is navigable."""
+        a2, b2 = np.asarray(a, float)[[0, 2]], np.asarray(b, float)[[0, 2]]
+        n = max(2, int(np.ceil(np.linalg.norm(b2 - a2) / (self.resolution / 3))) + 1)
+        pts = a2[None, :] + np.linspace(0.0, 1.0, n)[:, None] * (b2 - a2)[None, :]
+        cols = np.floor((pts[:, 0] - self.origin[0]) / self.resolution).astype(int)
+        rows = np.floor((pts[:, 1] - self.origin[1]) / self.resolution).astype(int)
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        if not inside.all():
+            return False
+        return bool(self.navigable[rows, cols].all())
+
+    def _string_pull(self, points: list[np.ndarray]) -> list[np.ndarray]:
+        out = [points[0]]
+        i = 0
+        while i < len(points) - 1:
+            j = i + 1
+            step = 1
+            while j + step < len(points) and self.segment_clear(points[i], points[j + step]):
+                j += step
+                step = min(step * 2, 32)
+            while j + 1 < len(points) and self.segment_clear(points[i], points[j + 1]):
+                j += 1
+            out.append(points[j])
+            i = j
+        return out
+
+    def shortest_path(self, start: np.ndarray, goal: np.ndarray) -> list[np.ndarray] | None:
+        """Waypoints (3D, y = 0) from ``start`` to the navigable point nearest ``goal``; None if the
+        goal cannot be reached. The first waypoint is ``start`` itself (snapped if off the map)."""
+        start = np.asarray(start, dtype=np.float64).reshape(3)
+        if not self.is_navigable(start):
+            start = self.snap(start)
+        target = self.snap(goal)
+        field = self.distance_field([target])
+        cell = self.to_cell(start)
+        if not np.isfinite(field[cell]):
+            return None
+        cells = self._descend(field, cell)
+        pts = [np.array([start[0], 0.0, start[2]])] + [self.to_world(c) for c in cells[1:]]
+        if len(cells) == 1 or np.linalg.norm(pts[-1] - target) > 1e-9:
+            pts.append(target)
+        if len(pts) >= 2 and not self.segment_clear(pts[0], pts[1]):  # start off a cell centre: go via it
+            pts.insert(1, self.to_world(cell))
+        return self._string_pull(pts)
+
+    @staticmethod
+    def path_length(points: list[np.ndarray]) -> float:
+        if len(points) < 2:
+            return 0.0
+        arr = np.asarray(points)
+        return float(np.linalg.norm(np.diff(arr[:, [0, 2]], axis=0), axis=1).sum())
+
+    def move_toward(
+        self, position: np.ndarray, target: np.ndarray, max_distance: float
+    ) -> tuple[np.ndarray, float, bool]:
+        """Walk at most ``max_distance`` along the shortest path toward ``target`` (snapped to navigable
+        space). Returns (new position, distance moved, blocked) — ``blocked`` when the target itself
+        is not navigable (it was snapped more than one agent radius away) or cannot be reached."""
+        if not max_distance >= 0:
+            raise ValueError(f"max_distance must be >= 0, got {max_distance}")
+        position = np.asarray(position, dtype=np.float64).reshape(3)
+        target = np.asarray(target, dtype=np.float64).reshape(3)
+        snapped = self.snap(target)
+        blocked = float(np.hypot(*(snapped[[0, 2]] - target[[0, 2]]))) > max(self.agent_radius, self.resolution)
+        path = self.shortest_path(position, snapped)
+        if path is None:
+            return position.copy(), 0.0, True
+        remaining = float(max_distance)
+        current = path[0]
+        moved = float(np.hypot(*(path[0][[0, 2]] - position[[0, 2]])))  # snap onto the map, if it was off
+        for nxt in path[1:]:
+            seg = float(np.linalg.norm(nxt[[0, 2]] - current[[0, 2]]))
+            if seg <= remaining:
+                moved += seg
+                remaining -= seg
+                current = nxt
+                continue
+            frac = remaining / seg if seg > 0 else 0.0
+            current = current + (nxt - current) * frac
+            moved += remaining
+            break
+        new_pos = np.array([current[0], position[1], current[2]])
+        return new_pos, moved, blocked
