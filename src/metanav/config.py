@@ -18,6 +18,7 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationErr
 
 from metanav.agent.config import AgentConfig
 from metanav.envs.config import SensorConfig
+from metanav.envs.habitat_config import HabitatConfig
 from metanav.evaluation.config import EvalConfig
 from metanav.mapping.config import MappingConfig
 from metanav.perception.config import PerceptionConfig
@@ -39,6 +40,7 @@ class MetaNavConfig:
     reflection: ReflectionConfig = field(default_factory=ReflectionConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    habitat: HabitatConfig = field(default_factory=HabitatConfig)  # habitat-sim env only (issue 7)
 
 
 class ConfigError(ValueError):
