@@ -37,9 +37,15 @@ class ReasoningConfig:
     cache_path: str = "outputs/cache/reasoning.sqlite"  # SQLite file keyed by sha256 of the request
     # --- offline backend -------------------------------------------------------------------------
     context_radius_m: float = 2.5  # objects this close to a frontier describe what lies beyond it
-    unexplored_prior: float = 0.35  # score floor for a frontier with nothing known around it
-    size_bonus: float = 0.15  # weight of the frontier's size (a larger opening hides more rooms)
-    target_threshold: float = 0.62  # cosine similarity goal↔object to call the target localized
+    unexplored_prior: float = 0.3  # score of a frontier with nothing known around it (not 0: unknown
+    #   space may hold the goal)
+    size_bonus: float = 0.1  # added for the largest opening of the request (a larger opening hides more)
+    context_slope: float = 1.6  # score change per unit of goal↔nearby-object similarity above/below the
+    #   neutral 0.38 (MiniLM): a synonym (0.86) saturates to 1, a fridge for "bed" (~0.2) drops to ~0
+    target_threshold: float = 0.75  # goal↔category cosine to call an object goal localized (MiniLM:
+    #   couch~sofa 0.86 passes, couch~armchair 0.62 does not)
+    target_threshold_instance: float = 0.62  # goal text↔instance text (+colour/neighbour terms) for
+    #   description and image goals, whose texts share less wording
     reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region
     reflection_try_bonus: float = 0.35  # added to frontiers named in Try (then clipped to 1)
     reflection_visit_radius_m: float = 1.5  # positions within this radius count as one revisited place
