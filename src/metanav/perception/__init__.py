@@ -1,1 +1,69 @@
-"""metanav.perception"""
+"""Perception backends behind one small interface (:class:`~metanav.perception.base.Perception`).
+
+Registry (``PerceptionConfig.backend``):
+
+* ``"gt"`` — :class:`metanav.perception.gt.GroundTruthPerception`: the semantic sensor's instance ids
+  plus the category table, with optional seeded noise (misses, confusions, confidence jitter).
+* ``"yolo-world-sam"`` — ``metanav.perception.yolo_world_sam.YoloWorldSamPerception`` (team BENCH's
+  file), imported only when asked for, so ``ultralytics`` stays an optional extra.
+
+``build_perception(config, categories)`` builds the configured one; ``register_backend`` adds more.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Callable
+
+from metanav.perception.base import Perception
+from metanav.perception.config import PerceptionConfig
+
+Factory = Callable[[PerceptionConfig, "dict[int, str] | None"], Perception]
+
+
+
+def _build_gt(config: PerceptionConfig, categories: dict[int, str] | None) -> Perception:
+    from metanav.perception.gt import GroundTruthPerception
+
+    return GroundTruthPerception(categories, config, seed=config.seed)
+
+
+# name -> factory, or "module:Class" imported lazily and called as Class(config, categories)
+_BACKENDS: dict[str, str | Factory] = {
+    "gt": _build_gt,
+    "yolo-world-sam": "metanav.perception.yolo_world_sam:YoloWorldSamPerception",
+}
+_ALIASES = {"yolo-world+sam": "yolo-world-sam", "yolo_world_sam": "yolo-world-sam", "ground-truth": "gt"}
+
+
+def register_backend(name: str, factory: Factory) -> None:
+    """Add (or replace) a backend: ``factory(config, categories) -> Perception``."""
+    _BACKENDS[name] = factory
+
+
+def available_backends() -> list[str]:
+    return sorted(_BACKENDS)
+
+
+def build_perception(config: PerceptionConfig, categories: dict[int, str] | None = None) -> Perception:
+    """The backend named by ``config.backend``; unknown names raise ``ValueError`` listing the known."""
+    name = _ALIASES.get(config.backend, config.backend)
+    entry = _BACKENDS.get(name)
+    if entry is None:
+        raise ValueError(f"unknown perception backend {config.backend!r}; choose one of: {', '.join(available_backends())}")
+    if isinstance(entry, str):
+        module_name, cls_name = entry.split(":")
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            raise ValueError(
+                f"perception backend {name!r} needs module {exc.name!r}, which is not installed "
+                f"(for yolo-world-sam: pip install 'metanav[yolo]')"
+            ) from exc
+        factory: Factory = getattr(module, cls_name)
+    else:
+        factory = entry
+    return factory(config, categories)
+
+
+__all__ = ["Perception", "PerceptionConfig", "build_perception", "register_backend", "available_backends"]

@@ -2,13 +2,27 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass
 class PerceptionConfig:
-    backend: str = "gt"  # gt | yolo-world-sam
-    miss_rate: float = 0.0
-    confusion_rate: float = 0.0
-    yolo_world_weights: str = ""
-    sam_weights: str = ""
+    backend: str = "gt"  # gt (semantic sensor + category table) | yolo-world-sam (local weight files)
+    seed: int = 0  # noise seed of the gt backend: the same seed gives the same detections
+    # --- gt backend noise (all 0 = perfect perception, like Habitat's semantic sensor) -------------
+    miss_rate: float = 0.0  # probability an instance visible in a view is not reported
+    confusion_rate: float = 0.0  # probability a reported instance gets another category of the table
+    confidence: float = 0.9  # reported confidence of a gt detection before jitter
+    confidence_jitter: float = 0.0  # std-dev of Gaussian jitter added to the confidence (clipped to [0.05, 1])
+    # Masks smaller than this many pixels, or than this fraction of the image, are skipped: a real
+    # detector misses them and they give too few depth points for a 3D proposal.
+    min_mask_pixels: int = 20
+    min_mask_fraction: float = 0.0005
+    # Categories that are structure, not objects (the map gets them from depth, not as objects).
+    ignore_categories: list[str] = field(default_factory=lambda: ["wall", "floor", "ceiling"])
+    # --- yolo-world-sam backend (team BENCH's perception/yolo_world_sam.py) ----------------------
+    yolo_world_weights: str = ""  # path of the YOLO-World weights file (e.g. yolov8x-worldv2.pt)
+    sam_weights: str = ""  # path of the SAM weights file (e.g. sam_l.pt)
+    vocabulary: list[str] = field(default_factory=list)  # open-vocabulary classes ([] = the category table's)
+    min_confidence: float = 0.25  # detections below this score are dropped
+    device: str = "cpu"  # torch device for the models

@@ -1,0 +1,210 @@
+"""Frontier regions: free voxels with an unknown neighbour (paper Eq. 2), grouped on the floor.
+
+The voxel kernel counts, per floor cell, the frontier voxels in the walkable band (floor up to
+``frontier_band_height_m``). A floor cell is a frontier cell when it has such voxels, is not an
+obstacle, touches explored floor and touches unexplored floor — the last two keep only the boundary
+of the explored area (a free voxel beside a table's unseen underside is not a place to explore).
+Frontier cells are grouped into 8-connected regions (``scipy.ndimage.label``), small ones dropped,
+and each region gets a navigable approach point reachable from the agent (regions with none are
+dropped: the agent cannot go there).
+
+Regions are tracked across steps: a new region inherits the id of the old region it overlaps most
+(then the nearest old centroid within ``frontier_match_distance_m``); the rest get fresh ids. Each
+keeps the camera view that looked at it most squarely, downscaled, for the VLM prompt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from PIL import Image
+from scipy import ndimage
+
+from metanav.mapping.config import MappingConfig
+from metanav.mapping.navmap import NavigableMap
+from metanav.types import FrontierRegion, Observation
+
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def downscale(rgb: np.ndarray, longest: int) -> np.ndarray:
+    """RGB image resized so its longest side is at most ``longest`` (area filter)."""
+    h, w = rgb.shape[:2]
+    scale = longest / max(h, w)
+    if scale >= 1.0:
+        return rgb.copy()
+    size = (max(1, round(w * scale)), max(1, round(h * scale)))
+    return np.asarray(Image.fromarray(np.ascontiguousarray(rgb)).resize(size, Image.BOX))
+
+
+def view_score(obs: Observation, point: np.ndarray) -> float:
+    """How squarely a view looks at a world point: 1 at the image centre, 0 at the border or behind."""
+    t_cam_world = np.linalg.inv(obs.camera_pose)
+    pc = t_cam_world[:3, :3] @ point + t_cam_world[:3, 3]
+    if pc[2] <= 0.1:
+        return 0.0
+    k = obs.intrinsics
+    u = k.fx * pc[0] / pc[2] + k.cx
+    v = k.fy * pc[1] / pc[2] + k.cy
+    du = abs(u - k.cx) / (k.width / 2.0)
+    dv = abs(v - k.cy) / (k.height / 2.0)
+    if du >= 1.0 or dv >= 1.0:
+        return 0.0
+    return float(1.0 - max(du, dv))
+
+
+@dataclass
+class _Tracked:
+    region: FrontierRegion
+    cells: np.ndarray  # (N,) int64 keys of global floor cells
+    view_score: float = 0.0
+
+
+@dataclass
+class FrontierTracker:
+    """Extracts frontier regions each step and keeps their ids and views stable."""
+
+    config: MappingConfig
+    next_id: int = 0
+    tracked: list[_Tracked] = field(default_factory=list)
+
+    def reset(self) -> None:
+        self.next_id = 0
+        self.tracked = []
+
+    def regions(self) -> list[FrontierRegion]:
+        return [t.region for t in self.tracked]
+
+    # --- extraction ------------------------------------------------------------------------------
+    def candidate_cells(self, frontier_count: np.ndarray, navmap: NavigableMap) -> np.ndarray:
+        """Boolean floor grid of frontier cells (see the module docstring)."""
+        explored, obstacle = navmap.explored, navmap.obstacle
+        unexplored = ~explored & ~obstacle
+        near_explored = ndimage.binary_dilation(explored, structure=_EIGHT)
+        near_unexplored = ndimage.binary_dilation(unexplored, structure=_EIGHT)
+        return (frontier_count > 0) & ~obstacle & near_explored & near_unexplored
+
+    def update(
+        self,
+        frontier_count: np.ndarray,
+        navmap: NavigableMap,
+        cell_offset: tuple[int, int],
+        agent_position: np.ndarray,
+        observations: list[Observation],
+        step: int,
+    ) -> list[FrontierRegion]:
+        """Re-extract regions from this step's map and match them to last step's."""
+        cfg = self.config
+        cand = self.candidate_cells(frontier_count, navmap)
+        labels, n = ndimage.label(cand, structure=_EIGHT)
+        if n == 0:
+            self.tracked = []
+            return []
+        reach = navmap.reachable_from(agent_position)
+        nearest_reach = None
+        if reach.any():
+            dist, nearest_reach = ndimage.distance_transform_edt(~reach, return_indices=True)
+        max_approach_cells = max(2.0, 1.5 / navmap.resolution_m)
+        new: list[tuple[FrontierRegion, np.ndarray]] = []
+        objects = ndimage.find_objects(labels)
+        for lab, sl in enumerate(objects, start=1):
+            if sl is None:
+                continue
+            local = labels[sl] == lab
+            cells = np.argwhere(local) + np.array([sl[0].start, sl[1].start])
+            if len(cells) < cfg.min_frontier_cells or nearest_reach is None:
+                continue
+            world = navmap.cells_to_world(cells)
+            centroid = world.mean(axis=0)
+            # approach: the reachable navigable cell nearest to the region cell nearest the centroid
+            anchor = cells[int(np.argmin(((world - centroid) ** 2).sum(axis=1)))]
+            if dist[anchor[0], anchor[1]] > max_approach_cells:
+                continue
+            ai, ak = nearest_reach[0, anchor[0], anchor[1]], nearest_reach[1, anchor[0], anchor[1]]
+            r = navmap.resolution_m
+            lo = np.array([world[:, 0].min() - r / 2, navmap.floor_y, world[:, 2].min() - r / 2])
+            hi = np.array([world[:, 0].max() + r / 2, navmap.floor_y + cfg.frontier_band_height_m, world[:, 2].max() + r / 2])
+            region = FrontierRegion(
+                region_id=-1,
+                centroid=centroid,
+                extent_min=lo,
+                extent_max=hi,
+                num_voxels=int(frontier_count[cells[:, 0], cells[:, 1]].sum()),
+                approach_point=navmap.cell_to_world(int(ai), int(ak)),
+                first_seen_step=step,
+                last_seen_step=step,
+            )
+            keys = frontier_cell_keys(cells, cell_offset)
+            new.append((region, keys))
+        self._match(new, observations, step)
+        return self.regions()
+
+    # --- tracking --------------------------------------------------------------------------------
+    def _match(self, new: list[tuple[FrontierRegion, np.ndarray]], observations: list[Observation], step: int) -> None:
+        old = self.tracked
+        pairs = []
+        for a, (_, keys) in enumerate(new):
+            for b, t in enumerate(old):
+                ov = int(np.isin(keys, t.cells, assume_unique=True).sum())
+                if ov > 0:
+                    pairs.append((ov, a, b))
+        assigned: dict[int, int] = {}
+        used_old: set[int] = set()
+        for _, a, b in sorted(pairs, reverse=True):
+            if a not in assigned and b not in used_old:
+                assigned[a] = b
+                used_old.add(b)
+        limit = self.config.frontier_match_distance_m
+        for a, (region, _) in enumerate(new):
+            if a in assigned:
+                continue
+            best, best_d = None, limit
+            for b, t in enumerate(old):
+                if b in used_old:
+                    continue
+                d = float(np.linalg.norm((region.centroid - t.region.centroid)[[0, 2]]))
+                if d < best_d:
+                    best, best_d = b, d
+            if best is not None:
+                assigned[a] = best
+                used_old.add(best)
+        tracked: list[_Tracked] = []
+        scaled: dict[int, np.ndarray] = {}
+        for a, (region, keys) in enumerate(new):
+            item = _Tracked(region, keys)
+            if a in assigned:
+                prev = old[assigned[a]]
+                region.region_id = prev.region.region_id
+                region.first_seen_step = prev.region.first_seen_step
+                region.view = prev.region.view
+                item.view_score = prev.view_score
+            else:
+                region.region_id = self.next_id
+                self.next_id += 1
+            self._pick_view(item, observations, scaled)
+            tracked.append(item)
+        self.tracked = tracked
+
+    def _pick_view(self, item: _Tracked, observations: list[Observation], scaled: dict[int, np.ndarray]) -> None:
+        """Keep the view that looks at the region most squarely; fresh views win unless much worse."""
+        target = item.region.centroid + np.array([0.0, 0.5, 0.0])
+        best, best_score = None, 0.0
+        for n, obs in enumerate(observations):
+            s = view_score(obs, target)
+            if s > best_score:
+                best, best_score = n, s
+        if best is None or best_score < 0.5 * item.view_score:
+            return
+        if best not in scaled:
+            scaled[best] = downscale(observations[best].rgb, self.config.best_view_size)
+        item.region.view = scaled[best]
+        item.view_score = best_score
+
+
+def frontier_cell_keys(cells: np.ndarray, offset: tuple[int, int]) -> np.ndarray:
+    """Integer keys of global floor cells (stable under grid growth)."""
+    stride = np.int64(1 << 31)
+    return (cells[:, 0] + offset[0]).astype(np.int64) * stride + (cells[:, 1] + offset[1])
+
+

@@ -1,0 +1,193 @@
+"""The 2D navigable map the agent plans on, derived from the three-state voxel map.
+
+Floor cells (x, z) share the voxel grid's resolution and origin. A cell is
+
+* **explored** when the floor under it was observed (its floor-level voxel seen free or the floor
+  voxel seen occupied) or the agent stood on it;
+* an **obstacle** when an occupied voxel lies between ``obstacle_min_height_m`` and the agent height;
+* **navigable** when explored and farther than the agent radius from every obstacle (obstacles are
+  inflated by a disc of the agent radius), plus the agent's own footprint.
+
+Paths are shortest 8-connected paths over navigable cells (scikit-image's ``MCP_Geometric``, i.e.
+Dijkstra with √2 diagonals); unknown cells can be allowed at a higher cost for optimistic planning.
+Arrays are indexed ``[i, k]`` with ``i`` along world x and ``k`` along world z; cell (i, k) covers
+``[x0 + i·r, x0 + (i+1)·r) × [z0 + k·r, z0 + (k+1)·r)`` with ``(x0, z0) = origin_xz``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage
+from skimage.graph import MCP_Geometric
+
+
+def disk(radius_cells: float) -> np.ndarray:
+    """Boolean disc structuring element of the given radius (in cells)."""
+    r = int(math.floor(radius_cells))
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    return (xx * xx + yy * yy) <= radius_cells * radius_cells + 1e-9
+
+
+class NavigableMap:
+    """Explored / obstacle / navigable floor grids with path planning (world points in, world out)."""
+
+    UNKNOWN_COST = 3.0  # relative cost of crossing an unexplored cell when ``allow_unknown``
+
+    def __init__(
+        self,
+        explored: np.ndarray,
+        obstacle: np.ndarray,
+        origin_xz: tuple[float, float],
+        resolution_m: float,
+        floor_y: float,
+        agent_radius_m: float,
+        footprints: list[np.ndarray] | None = None,
+    ) -> None:
+        if explored.shape != obstacle.shape or explored.ndim != 2:
+            raise ValueError(f"explored {explored.shape} and obstacle {obstacle.shape} must be equal 2D grids")
+        self.resolution_m = float(resolution_m)
+        self.origin_xz = (float(origin_xz[0]), float(origin_xz[1]))
+        self.floor_y = float(floor_y)
+        self.agent_radius_m = float(agent_radius_m)
+        self.obstacle = obstacle.astype(bool)
+        explored = explored.astype(bool).copy()
+        foot = np.zeros_like(explored)
+        fp_disk = disk(max(agent_radius_m / resolution_m, 1.0))
+        for p in footprints or []:
+            i, k = self.world_to_cell(p)
+            self._stamp(foot, i, k, fp_disk)
+        explored |= foot
+        self.explored = explored
+        self.inflated = ndimage.binary_dilation(self.obstacle, structure=disk(agent_radius_m / resolution_m))
+        self.navigable = (explored & ~self.inflated) | (foot & ~self.obstacle)
+        self._costs_cache: dict[tuple[tuple[int, int], bool], tuple[MCP_Geometric, np.ndarray]] = {}
+        self._nearest_idx: np.ndarray | None = None
+
+    # --- coordinates -----------------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.explored.shape  # type: ignore[return-value]
+
+    def world_to_cell(self, point: np.ndarray) -> tuple[int, int]:
+        p = np.asarray(point, dtype=np.float64).reshape(-1)
+        if p.shape[0] not in (2, 3) or not np.isfinite(p).all():
+            raise ValueError(f"point must be a finite (x, y, z) or (x, z), got {p.tolist()}")
+        x, z = (p[0], p[2]) if p.shape[0] == 3 else (p[0], p[1])
+        return (
+            int(math.floor((x - self.origin_xz[0]) / self.resolution_m)),
+            int(math.floor((z - self.origin_xz[1]) / self.resolution_m)),
+        )
+
+    def cell_to_world(self, i: int, k: int) -> np.ndarray:
+        r = self.resolution_m
+        return np.array([self.origin_xz[0] + (i + 0.5) * r, self.floor_y, self.origin_xz[1] + (k + 0.5) * r])
+
+    def cells_to_world(self, cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+        r = self.resolution_m
+        out = np.empty((len(cells), 3))
+        out[:, 0] = self.origin_xz[0] + (cells[:, 0] + 0.5) * r
+        out[:, 1] = self.floor_y
+        out[:, 2] = self.origin_xz[1] + (cells[:, 1] + 0.5) * r
+        return out
+
+    def in_bounds(self, i: int, k: int) -> bool:
+        return 0 <= i < self.shape[0] and 0 <= k < self.shape[1]
+
+    @staticmethod
+    def _stamp(grid: np.ndarray, i: int, k: int, stamp: np.ndarray) -> None:
+        r = stamp.shape[0] // 2
+        i0, i1 = max(i - r, 0), min(i + r + 1, grid.shape[0])
+        k0, k1 = max(k - r, 0), min(k + r + 1, grid.shape[1])
+        if i0 >= i1 or k0 >= k1:
+            return
+        grid[i0:i1, k0:k1] |= stamp[i0 - (i - r) : i1 - (i - r), k0 - (k - r) : k1 - (k - r)]
+
+    # --- queries ---------------------------------------------------------------------------------
+    def is_navigable(self, point: np.ndarray) -> bool:
+        i, k = self.world_to_cell(point)
+        return self.in_bounds(i, k) and bool(self.navigable[i, k])
+
+    def _nearest_navigable_cell(self, i: int, k: int) -> tuple[int, int] | None:
+        if not self.navigable.any():
+            return None
+        if self._nearest_idx is None:
+            _, self._nearest_idx = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
+        ci = min(max(i, 0), self.shape[0] - 1)
+        ck = min(max(k, 0), self.shape[1] - 1)
+        return int(self._nearest_idx[0, ci, ck]), int(self._nearest_idx[1, ci, ck])
+
+    def nearest_navigable(self, point: np.ndarray) -> np.ndarray | None:
+        """World centre of the navigable cell closest to ``point`` (None when nothing is navigable)."""
+        cell = self._nearest_navigable_cell(*self.world_to_cell(point))
+        return None if cell is None else self.cell_to_world(*cell)
+
+    def _mcp(self, start_cell: tuple[int, int], allow_unknown: bool) -> tuple[MCP_Geometric, np.ndarray]:
+        key = (start_cell, allow_unknown)
+        if key not in self._costs_cache:
+            costs = np.where(self.navigable, 1.0, np.inf)
+            if allow_unknown:
+                costs[~self.explored & ~self.inflated] = self.UNKNOWN_COST
+            mcp = MCP_Geometric(costs, fully_connected=True)
+            cumulative, _ = mcp.find_costs([start_cell])
+            self._costs_cache[key] = (mcp, cumulative)
+        return self._costs_cache[key]
+
+    def plan_path(self, start: np.ndarray, goal: np.ndarray, allow_unknown: bool = False) -> list[np.ndarray] | None:
+        """Shortest path (world points on the floor, start cell first) from ``start`` to ``goal``.
+
+        Both ends snap to navigable cells; when the goal's cell cannot be reached, the path ends at
+        the reachable cell nearest to it. None when the start has no navigable cell nearby."""
+        start_cell = self._nearest_navigable_cell(*self.world_to_cell(start))
+        if start_cell is None:
+            return None
+        mcp, cumulative = self._mcp(start_cell, allow_unknown)
+        gi, gk = self.world_to_cell(goal)
+        reachable = np.isfinite(cumulative)
+        if not (self.in_bounds(gi, gk) and reachable[gi, gk]):
+            cells = np.argwhere(reachable)
+            d2 = (cells[:, 0] - gi) ** 2 + (cells[:, 1] - gk) ** 2
+            gi, gk = (int(v) for v in cells[int(np.argmin(d2))])
+        route = mcp.traceback((gi, gk))
+        return [self.cell_to_world(i, k) for i, k in route]
+
+    def path_length(self, start: np.ndarray, goal: np.ndarray, allow_unknown: bool = False) -> float | None:
+        path = self.plan_path(start, goal, allow_unknown)
+        if path is None:
+            return None
+        pts = np.asarray(path)
+        return float(np.linalg.norm(np.diff(pts[:, [0, 2]], axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+
+    def distances_from(self, start: np.ndarray, points: list[np.ndarray] | np.ndarray) -> np.ndarray:
+        """Geodesic distance (metres) from ``start`` to each point's nearest navigable cell, plus the
+        straight snap distance; ``inf`` where unreachable. One Dijkstra for all points."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = np.full(len(pts), np.inf)
+        start_cell = self._nearest_navigable_cell(*self.world_to_cell(start))
+        if start_cell is None or len(pts) == 0:
+            return out
+        _, cumulative = self._mcp(start_cell, False)
+        for n, p in enumerate(pts):
+            cell = self._nearest_navigable_cell(*self.world_to_cell(p))
+            if cell is None or not np.isfinite(cumulative[cell]):
+                continue
+            snap = np.linalg.norm(self.cell_to_world(*cell)[[0, 2]] - p[[0, 2]])
+            out[n] = float(cumulative[cell]) * self.resolution_m + snap
+        return out
+
+    def reachable_from(self, start: np.ndarray) -> np.ndarray:
+        """Boolean grid of navigable cells connected to ``start``'s nearest navigable cell."""
+        cell = self._nearest_navigable_cell(*self.world_to_cell(start))
+        if cell is None:
+            return np.zeros(self.shape, dtype=bool)
+        labels, _ = ndimage.label(self.navigable, structure=np.ones((3, 3)))
+        return labels == labels[cell]
+
+    def occupancy_image(self) -> np.ndarray:
+        """int8 (rows = z, cols = x): −1 unexplored, 0 explored free, 1 obstacle (for pictures)."""
+        occ = np.full(self.shape, -1, dtype=np.int8)
+        occ[self.explored] = 0
+        occ[self.obstacle] = 1
+        return occ.T.copy()

@@ -1,0 +1,459 @@
+"""The object-centric semantic map M_sem (paper §3.2): detections → 3D proposals → fused objects.
+
+A detection's mask pixels with valid depth are back-projected (strided to at most
+``max_points_per_detection``); the depth values are split at gaps > 0.3 m and only the largest
+depth segment is kept, so a mask bleeding onto the wall behind an object does not smear it. The
+points are voxel-downsampled (``object_voxel_m``) and described by a 72-bin HSV colour histogram of
+the masked pixels.
+
+Association (proximity AND appearance): a proposal is compared with every object whose centroid is
+within ``association_distance_m`` plus both half sizes. Spatial agreement is the larger of (a) the
+fraction of proposal points within 1.5 object voxels of the object's points (KD-tree) and (b) the
+3D IoU of the bounding boxes; visual agreement is histogram intersection. The score
+``w·spatial + (1−w)·visual`` (minus 0.15 when the categories differ) must reach
+``association_threshold`` and the colours must agree at least ``min_visual_similarity``; the best
+object wins, else the proposal becomes a new object. Merging unions the point sets (capped),
+re-derives the robust bounding box (1st–99th percentiles), adds confidence-weighted category votes,
+averages the histograms, counts the detection and keeps the best view crop.
+
+Pruning: an object detected at most ``prune_max_detections`` times whose place was later in clear,
+unoccluded view ``prune_min_misses`` times without being detected again is removed (a spurious
+one-off detection).
+"""
+
+from __future__ import annotations
+
+import colorsys
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from metanav.mapping.config import MappingConfig
+from metanav.mapping.frontiers import downscale
+from metanav.types import Detection, MapObject, Observation
+
+HIST_BINS = (8, 3, 3)  # hue × saturation × value
+CATEGORY_MISMATCH_PENALTY = 0.15
+DEPTH_GAP_M = 0.3
+
+
+# --------------------------------------------------------------------------------------------------
+# Proposals
+# --------------------------------------------------------------------------------------------------
+
+
+def color_histogram(pixels: np.ndarray) -> np.ndarray:
+    """Normalised HSV histogram (8 hue × 3 saturation × 3 value bins) of (N, 3) uint8 RGB pixels:
+    cheap, and robust to the viewpoint changes between views of one object."""
+    if len(pixels) == 0:
+        return np.full(int(np.prod(HIST_BINS)), 1.0 / np.prod(HIST_BINS))
+    rgb = pixels.astype(np.float64) / 255.0
+    mx = rgb.max(axis=1)
+    mn = rgb.min(axis=1)
+    delta = mx - mn
+    sat = np.where(mx > 0, delta / np.maximum(mx, 1e-9), 0.0)
+    hue = np.zeros(len(rgb))
+    nz = delta > 1e-9
+    r, g, b = rgb[:, 0], rgb[:, 1], rgb[:, 2]
+    rmax = nz & (mx == r)
+    gmax = nz & (mx == g) & ~rmax
+    bmax = nz & ~rmax & ~gmax
+    hue[rmax] = ((g - b)[rmax] / delta[rmax]) % 6.0
+    hue[gmax] = (b - r)[gmax] / delta[gmax] + 2.0
+    hue[bmax] = (r - g)[bmax] / delta[bmax] + 4.0
+    hue /= 6.0
+    hb = np.minimum((hue * HIST_BINS[0]).astype(int), HIST_BINS[0] - 1)
+    sb = np.minimum((sat * HIST_BINS[1]).astype(int), HIST_BINS[1] - 1)
+    vb = np.minimum((mx * HIST_BINS[2]).astype(int), HIST_BINS[2] - 1)
+    flat = (hb * HIST_BINS[1] + sb) * HIST_BINS[2] + vb
+    hist = np.bincount(flat, minlength=int(np.prod(HIST_BINS))).astype(np.float64)
+    return hist / hist.sum()
+
+
+def histogram_similarity(a: np.ndarray, b: np.ndarray) -> float:
+    """Histogram intersection in [0, 1]."""
+    return float(np.minimum(a, b).sum())
+
+
+_COLOR_NAMES = [  # hue centre (degrees) → name, for saturated colours
+    (0, "red"), (25, "orange"), (55, "yellow"), (120, "green"), (180, "cyan"), (225, "blue"),
+    (275, "purple"), (320, "pink"), (360, "red"),
+]
+
+
+def color_name(rgb: tuple[int, int, int]) -> str:
+    """A plain colour word for a mean RGB colour (for descriptions and goal matching)."""
+    h, s, v = colorsys.rgb_to_hsv(*(c / 255.0 for c in rgb))
+    if v < 0.2:
+        return "black"
+    if s < 0.18:
+        return "white" if v > 0.8 else ("gray" if v > 0.4 else "dark gray")
+    deg = h * 360.0
+    if 10 <= deg <= 45 and v < 0.65:
+        return "brown"
+    name = min(_COLOR_NAMES, key=lambda item: abs(item[0] - deg))[1]
+    return name
+
+
+def size_word(size: np.ndarray) -> str:
+    m = float(np.max(size))
+    return "small" if m < 0.35 else ("medium" if m < 1.2 else "large")
+
+
+@dataclass
+class Proposal:
+    """One detection lifted to 3D."""
+
+    category: str
+    confidence: float
+    points: np.ndarray  # (N, 3) voxel-downsampled world points
+    histogram: np.ndarray
+    mean_color: tuple[int, int, int]
+    crop: np.ndarray | None
+    view_score: float
+    step: int
+
+    @property
+    def centroid(self) -> np.ndarray:
+        return self.points.mean(axis=0)
+
+
+_KEY_BIAS = 1 << 20  # object voxel keys are packed into one int64: 21 bits per axis
+
+
+def _pack(keys: np.ndarray) -> np.ndarray:
+    k = keys.astype(np.int64) + _KEY_BIAS
+    return (k[:, 0] << 42) | (k[:, 1] << 21) | k[:, 2]
+
+
+def _unpack(packed: np.ndarray) -> np.ndarray:
+    mask = (1 << 21) - 1
+    return np.stack([(packed >> 42) & mask, (packed >> 21) & mask, packed & mask], axis=1) - _KEY_BIAS
+
+
+def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
+    """Centres of the distinct ``voxel``-sized cells the points fall into."""
+    packed = np.unique(_pack(np.floor(points / voxel)))
+    return (_unpack(packed) + 0.5) * voxel
+
+
+def _largest_depth_segment(depths: np.ndarray) -> np.ndarray:
+    """Boolean mask of the values in the largest cluster of sorted depths split at gaps."""
+    order = np.argsort(depths)
+    sd = depths[order]
+    cuts = np.nonzero(np.diff(sd) > DEPTH_GAP_M)[0] + 1
+    bounds = np.concatenate([[0], cuts, [len(sd)]])
+    sizes = np.diff(bounds)
+    best = int(np.argmax(sizes))
+    keep = np.zeros(len(depths), dtype=bool)
+    keep[order[bounds[best] : bounds[best + 1]]] = True
+    return keep
+
+
+def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Proposal | None:
+    """Back-project a detection's mask; None when too few valid depth points remain."""
+    if det.mask.shape != obs.depth.shape:
+        raise ValueError(f"detection mask {det.mask.shape} does not match the depth image {obs.depth.shape}")
+    x0, y0, x1, y1 = det.bbox
+    if x1 <= x0 or y1 <= y0:
+        return None
+    mask = det.mask[y0:y1, x0:x1]
+    ys, xs = np.nonzero(mask)
+    if len(ys) < config.min_object_points:
+        return None
+    stride = max(1, int(np.ceil(len(ys) / config.max_points_per_detection)))
+    ys, xs = ys[::stride] + y0, xs[::stride] + x0
+    d = obs.depth[ys, xs].astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(d) & (d >= config.min_depth_m) & (d <= config.max_depth_m)
+    ys, xs, d = ys[ok], xs[ok], d[ok]
+    if len(d) < config.min_object_points:
+        return None
+    keep = _largest_depth_segment(d)
+    ys, xs, d = ys[keep], xs[keep], d[keep]
+    if len(d) < config.min_object_points:
+        return None
+    k = obs.intrinsics
+    cam = np.stack([(xs - k.cx) / k.fx * d, (ys - k.cy) / k.fy * d, d], axis=1)
+    world = cam @ obs.camera_pose[:3, :3].T + obs.camera_pose[:3, 3]
+    points = voxel_downsample(world, config.object_voxel_m)
+    pixels = obs.rgb[ys, xs]
+    mean = tuple(int(c) for c in pixels.mean(axis=0).round())
+    h, w = obs.depth.shape
+    pad_x, pad_y = max(2, (x1 - x0) // 8), max(2, (y1 - y0) // 8)
+    crop = obs.rgb[max(0, y0 - pad_y) : min(h, y1 + pad_y), max(0, x0 - pad_x) : min(w, x1 + pad_x)]
+    # a good view: large in the image, confident, not cut by the image border
+    touches = x0 <= 0 or y0 <= 0 or x1 >= w or y1 >= h
+    score = float(det.confidence) * (len(ys) * stride / (h * w)) * (0.5 if touches else 1.0)
+    return Proposal(
+        category=det.category,
+        confidence=float(det.confidence),
+        points=points,
+        histogram=color_histogram(pixels),
+        mean_color=mean,  # type: ignore[arg-type]
+        crop=downscale(crop, config.best_view_size),
+        view_score=score,
+        step=obs.step,
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# Objects
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Object:
+    object_id: int
+    points: np.ndarray
+    histogram: np.ndarray
+    color_sum: np.ndarray
+    votes: dict[str, float]
+    confidence: float
+    num_detections: int
+    first_seen_step: int
+    last_seen_step: int
+    best_view: np.ndarray | None
+    best_view_score: float
+    views: list[tuple[int, int]] = field(default_factory=list)
+    misses: int = 0
+    _tree: cKDTree | None = None
+    bbox_min: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    bbox_max: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def refresh(self) -> None:
+        self._tree = None
+        if len(self.points) >= 20:
+            self.bbox_min = np.percentile(self.points, 1, axis=0)
+            self.bbox_max = np.percentile(self.points, 99, axis=0)
+        else:
+            self.bbox_min, self.bbox_max = self.points.min(axis=0), self.points.max(axis=0)
+
+    @property
+    def tree(self) -> cKDTree:
+        if self._tree is None:
+            self._tree = cKDTree(self.points)
+        return self._tree
+
+    @property
+    def category(self) -> str:
+        return max(self.votes.items(), key=lambda kv: kv[1])[0]
+
+    @property
+    def centroid(self) -> np.ndarray:
+        return (self.bbox_min + self.bbox_max) / 2.0
+
+    @property
+    def mean_color(self) -> tuple[int, int, int]:
+        c = self.color_sum / max(self.num_detections, 1)
+        return (int(round(c[0])), int(round(c[1])), int(round(c[2])))
+
+
+def _box_iou(amin: np.ndarray, amax: np.ndarray, bmin: np.ndarray, bmax: np.ndarray, pad: float) -> float:
+    amin, amax, bmin, bmax = amin - pad, amax + pad, bmin - pad, bmax + pad
+    inter = np.prod(np.maximum(np.minimum(amax, bmax) - np.maximum(amin, bmin), 0.0))
+    union = np.prod(amax - amin) + np.prod(bmax - bmin) - inter
+    return float(inter / union) if union > 0 else 0.0
+
+
+class SemanticMap:
+    """M_sem: the persistent library of fused objects."""
+
+    def __init__(self, config: MappingConfig) -> None:
+        self.config = config
+        self._objects: dict[int, _Object] = {}
+        self._next_id = 0
+        self._rng = np.random.default_rng(0)
+
+    def reset(self) -> None:
+        self._objects.clear()
+        self._next_id = 0
+        self._rng = np.random.default_rng(0)
+
+    def __len__(self) -> int:
+        return len(self._objects)
+
+    # --- association -----------------------------------------------------------------------------
+    def _score(self, prop: Proposal, obj: _Object) -> tuple[float, float]:
+        """(association score, visual similarity); score −1 when the object is too far away."""
+        cfg = self.config
+        pmin, pmax = prop.points.min(axis=0), prop.points.max(axis=0)
+        pc = (pmin + pmax) / 2.0
+        reach = cfg.association_distance_m + 0.5 * (
+            np.linalg.norm(obj.bbox_max - obj.bbox_min) + np.linalg.norm(pmax - pmin)
+        )
+        if np.linalg.norm(pc - obj.centroid) > reach:
+            return -1.0, 0.0
+        dist, _ = obj.tree.query(prop.points, k=1, distance_upper_bound=1.5 * cfg.object_voxel_m + 1e-6)
+        overlap = float(np.isfinite(dist).mean())
+        iou = _box_iou(pmin, pmax, obj.bbox_min, obj.bbox_max, cfg.object_voxel_m)
+        spatial = max(overlap, iou)
+        visual = histogram_similarity(prop.histogram, obj.histogram)
+        w = cfg.association_overlap_weight
+        score = w * spatial + (1.0 - w) * visual
+        if prop.category != obj.category:
+            score -= CATEGORY_MISMATCH_PENALTY
+        if spatial <= 0.0:
+            score = min(score, 0.0)
+        return score, visual
+
+    def associate(self, prop: Proposal) -> int | None:
+        best, best_score = None, self.config.association_threshold
+        for oid, obj in self._objects.items():
+            score, visual = self._score(prop, obj)
+            if visual < self.config.min_visual_similarity:
+                continue
+            if score >= best_score:
+                best, best_score = oid, score
+        return best
+
+    def _merge(self, obj: _Object, prop: Proposal, view: tuple[int, int]) -> None:
+        cfg = self.config
+        points = voxel_downsample(np.vstack([obj.points, prop.points]), cfg.object_voxel_m)
+        if len(points) > cfg.max_points_per_object:
+            points = points[np.sort(self._rng.choice(len(points), cfg.max_points_per_object, replace=False))]
+        obj.points = points
+        n = obj.num_detections
+        obj.histogram = (obj.histogram * n + prop.histogram) / (n + 1)
+        obj.color_sum = obj.color_sum + np.asarray(prop.mean_color, dtype=np.float64)
+        obj.votes[prop.category] = obj.votes.get(prop.category, 0.0) + prop.confidence
+        obj.confidence = max(obj.confidence, prop.confidence)
+        obj.num_detections = n + 1
+        obj.last_seen_step = prop.step
+        obj.misses = 0
+        obj.views.append(view)
+        if prop.view_score > obj.best_view_score:
+            obj.best_view, obj.best_view_score = prop.crop, prop.view_score
+        obj.refresh()
+
+    def _new(self, prop: Proposal, view: tuple[int, int]) -> _Object:
+        obj = _Object(
+            object_id=self._next_id,
+            points=prop.points,
+            histogram=prop.histogram,
+            color_sum=np.asarray(prop.mean_color, dtype=np.float64),
+            votes={prop.category: prop.confidence},
+            confidence=prop.confidence,
+            num_detections=1,
+            first_seen_step=prop.step,
+            last_seen_step=prop.step,
+            best_view=prop.crop,
+            best_view_score=prop.view_score,
+            views=[view],
+        )
+        obj.refresh()
+        self._objects[obj.object_id] = obj
+        self._next_id += 1
+        return obj
+
+    def update(self, observations: list[Observation], detections: list[list[Detection]]) -> None:
+        """Fuse one step's detections; then count misses and prune spurious one-offs."""
+        seen: set[int] = set()
+        for obs, dets in zip(observations, detections):
+            for det in dets:
+                prop = make_proposal(det, obs, self.config)
+                if prop is None:
+                    continue
+                oid = self.associate(prop)
+                view = (obs.step, obs.view_index)
+                if oid is None:
+                    seen.add(self._new(prop, view).object_id)
+                else:
+                    self._merge(self._objects[oid], prop, view)
+                    seen.add(oid)
+        self._count_misses(observations, seen)
+
+    # --- pruning ---------------------------------------------------------------------------------
+    def _clearly_visible(self, obj: _Object, obs: Observation, t_cam_world: np.ndarray) -> bool:
+        """The object's centre projects well inside the image, unoccluded, large enough to detect."""
+        cfg = self.config
+        pc = t_cam_world[:3, :3] @ obj.centroid + t_cam_world[:3, 3]
+        z = pc[2]
+        if z <= cfg.min_depth_m or z > cfg.max_depth_m:
+            return False
+        k = obs.intrinsics
+        u = k.fx * pc[0] / z + k.cx
+        v = k.fy * pc[1] / z + k.cy
+        if not (0.1 * k.width <= u < 0.9 * k.width and 0.1 * k.height <= v < 0.9 * k.height):
+            return False
+        extent_px = float(np.max(obj.bbox_max - obj.bbox_min)) * k.fx / z
+        if extent_px < 12.0:
+            return False
+        d = float(obs.depth[int(v), int(u)])
+        if not np.isfinite(d) or d <= 0:
+            return False
+        half = 0.5 * float(np.max(obj.bbox_max - obj.bbox_min))
+        return abs(d - z) <= max(0.3, half)
+
+    def _count_misses(self, observations: list[Observation], seen: set[int]) -> None:
+        cfg = self.config
+        doomed = []
+        inverses = [np.linalg.inv(obs.camera_pose) for obs in observations]
+        for oid, obj in self._objects.items():
+            if oid in seen:
+                continue
+            if any(self._clearly_visible(obj, obs, t) for obs, t in zip(observations, inverses)):
+                obj.misses += 1
+            if obj.num_detections <= cfg.prune_max_detections and obj.misses >= cfg.prune_min_misses:
+                doomed.append(oid)
+        for oid in doomed:
+            del self._objects[oid]
+
+    # --- output ----------------------------------------------------------------------------------
+    def _internal(self) -> list[_Object]:
+        return list(self._objects.values())
+
+    def objects(self) -> list[MapObject]:
+        out = [self._to_map_object(o) for o in self._objects.values()]
+        for m in out:
+            m.description = self.describe(m, out)
+        return out
+
+    @staticmethod
+    def _to_map_object(o: _Object) -> MapObject:
+        return MapObject(
+            object_id=o.object_id,
+            category=o.category,
+            confidence=o.confidence,
+            centroid=o.centroid.copy(),
+            bbox_min=o.bbox_min.copy(),
+            bbox_max=o.bbox_max.copy(),
+            num_points=int(len(o.points)),
+            num_detections=o.num_detections,
+            category_votes=dict(o.votes),
+            mean_color=o.mean_color,
+            best_view=o.best_view,
+            first_seen_step=o.first_seen_step,
+            last_seen_step=o.last_seen_step,
+        )
+
+    def neighbours(self, obj: MapObject, others: list[MapObject], radius_m: float) -> list[MapObject]:
+        """Other objects within ``radius_m`` (floor distance), nearest first."""
+        res = []
+        for o in others:
+            if o.object_id == obj.object_id:
+                continue
+            d = float(np.linalg.norm((o.centroid - obj.centroid)[[0, 2]]))
+            if d <= radius_m:
+                res.append((d, o))
+        return [o for _, o in sorted(res, key=lambda t: t[0])]
+
+    def describe(self, obj: MapObject, others: list[MapObject] | None = None) -> str:
+        """"a red chair (0.5×0.9×0.5 m, medium) near the table and bed" — category, colour, size and
+        room context from the nearest other objects."""
+        if others is None:
+            others = [self._to_map_object(o) for o in self._objects.values()]
+        size = obj.size
+        dims = "×".join(f"{v:.1f}" for v in (size[0], size[1], size[2]))
+        text = f"a {color_name(obj.mean_color)} {obj.category} ({dims} m, {size_word(size)})"
+        cats: list[str] = []
+        for o in self.neighbours(obj, others, self.config.neighbour_radius_m):
+            if o.category != obj.category and o.category not in cats:
+                cats.append(o.category)
+            if len(cats) == 3:
+                break
+        if cats:
+            near = cats[0] if len(cats) == 1 else ", ".join(cats[:-1]) + " and " + cats[-1]
+            text += f" near the {near}"
+        return text

@@ -1,0 +1,23 @@
+"""The perception interface: one method, ``detect(observation) -> list[Detection]``.
+
+A backend turns one RGB-D view into instance detections (category, confidence in [0, 1], a boolean
+mask of the image's size). The map lifts them to 3D itself, so backends never touch depth geometry.
+
+Backends are registered by name in :mod:`metanav.perception` and are constructed as
+``Backend(config: PerceptionConfig, categories: dict[int, str] | None)``: ``categories`` is the
+semantic sensor's instance-id → category table (``Environment.semantic_categories()``); the gt
+backend needs it, open-vocabulary backends may take their vocabulary from its values when
+``config.vocabulary`` is empty.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+from metanav.types import Detection, Observation
+
+
+@runtime_checkable
+class Perception(Protocol):
+    def detect(self, observation: Observation) -> list[Detection]:
+        """Detections in one view; masks have the view's image shape."""
