@@ -1,0 +1,91 @@
+"""Several runs over the same episodes — the paper's ablation table (Table 5) and sensitivity
+curves (Figures 5–6) — each into its own sub-folder, plus a combined table and plots.
+
+All configs are built and checked first, so a bad agent name or key fails before any episode runs;
+the episodes are loaded once and shared, so every configuration sees exactly the same ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from metanav.config import ConfigError, MetaNavConfig
+from metanav.evaluation.harness import Factory, load_episodes, run_evaluation
+from metanav.evaluation.report import comparison_table
+from metanav.evaluation.rundir import check_run_dir
+
+# Paper Table 5, in the paper's order: agent variant -> row label.
+ABLATION_VARIANTS: dict[str, str] = {
+    "metanav": "MetaNav (full architecture)",
+    "no-summary": "D3 w/o long-term summary",
+    "no-episodic-memory": "D3 w/o episodic memory",
+    "no-reflection": "D3 w/o reflection",
+    "greedy-vlm": "D2 w/o unified scoring (greedy VLM)",
+    "no-spatial-memory": "D1 w/o spatial memory",
+}
+
+# Short sweep names (paper Figures 5–6 and friends) -> config keys; any dotted key works too.
+SWEEP_PARAMS: dict[str, str] = {
+    "replan_interval": "planner.replan_interval",
+    "buffer_size": "reflection.buffer_size",
+    "alpha": "planner.alpha",
+    "beta": "planner.beta",
+    "gamma": "planner.gamma",
+    "decay_lambda": "planner.decay_lambda",
+    "sigma": "planner.sigma_m",
+    "max_steps": "agent.max_steps",
+    "success_radius": "eval.success_radius_m",
+}
+
+
+def sweep_key(param: str) -> str:
+    if param in SWEEP_PARAMS:
+        return SWEEP_PARAMS[param]
+    if "." in param:
+        return param
+    raise ConfigError(f"unknown sweep parameter {param!r}; use a config key (a.b) or one of: {', '.join(SWEEP_PARAMS)}")
+
+
+def parse_values(text: str) -> list[str]:
+    values = [v.strip() for v in text.split(",") if v.strip()]
+    if not values:
+        raise ConfigError(f"--values {text!r} names no value; give a comma-separated list like 1,2,3")
+    if len(set(values)) != len(values):
+        raise ConfigError(f"--values {text!r} repeats a value")
+    return values
+
+
+def run_many(
+    items: Sequence[tuple[str, MetaNavConfig, Path]],
+    *,
+    factory: Factory | None = None,
+) -> list[dict[str, Any]]:
+    """Run every (label, config, folder) on the episodes of the first config; return summaries."""
+    if not items:
+        raise ConfigError("nothing to run")
+    for _, config, folder in items:
+        check_run_dir(folder, config)  # refuses a folder of a different config before anything runs
+    episodes = load_episodes(items[0][1])
+    return [run_evaluation(config, folder, episodes=episodes, factory=factory, label=label) for label, config, folder in items]
+
+
+def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]], first_header: str, extra_md: str = "") -> str:
+    """``<out>/report.md`` with the combined table, plus the SR/SPL and calls plots."""
+    from metanav.viz.plots import plot_calls, plot_configurations
+
+    out.mkdir(parents=True, exist_ok=True)
+    table = comparison_table(rows, first_header=first_header)
+    by_name = dict(rows)
+    plot_configurations(by_name, out / "sr_spl_by_configuration.png", title=title)
+    plot_calls(by_name, out / "calls_per_episode.png")
+    n = {s["episodes"] for _, s in rows}
+    text = (
+        f"# {title}\n\n{table}\n\nEach row: {', '.join(map(str, sorted(n)))} episodes (the same ones), "
+        "mean [95% bootstrap CI over episodes].\n\n"
+        f"{extra_md}![SR/SPL by configuration](sr_spl_by_configuration.png)\n\n"
+        "![calls per episode](calls_per_episode.png)\n"
+    )
+    (out / "report.md").write_text(text, encoding="utf-8")
+    return table

@@ -1,0 +1,333 @@
+"""Run many episodes into a run folder: episode sources, workers (local pool or Ray), resume, outputs.
+
+``run_evaluation(config, out_dir)`` is what ``metanav eval`` calls. It
+
+1. checks the settings and loads the episodes (the embedded benchmark from
+   ``metanav.sim.episodes.make_episodes``, or real files through ``metanav.benchmarks`` loaders when
+   ``eval.data`` names them) — all before any episode runs;
+2. prepares the run folder (a folder holding a different config is an error) and reads back the
+   episodes a killed run already finished;
+3. runs the missing ones on ``eval.workers`` workers — in process for one, a spawn-context process
+   pool, or Ray actors — each worker building its own environment and reasoning backend and a
+   fresh agent per episode, seeded from ``(eval.seed, episode index)`` so results do not depend on
+   which worker ran what;
+4. appends each episode's records as it finishes, then writes ``summary.json``, ``report.md`` and
+   the plots.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import random
+import sys
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from metanav.config import ConfigError, MetaNavConfig
+from metanav.evaluation import rundir
+from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.runner import JudgeFn, episode_key, goal_points, run_episode
+from metanav.types import Episode
+
+BENCHMARKS = ("goat", "ovon", "eqa")
+EXECUTORS = ("local", "ray")
+ENVS = ("auto", "embedded", "habitat")
+
+
+# --------------------------------------------------------------------------------------------------
+# Settings and episodes
+# --------------------------------------------------------------------------------------------------
+
+
+def check_eval_settings(config: MetaNavConfig) -> None:
+    """Raise :class:`ConfigError` naming the bad value of any harness setting."""
+    e = config.eval
+    if e.benchmark not in BENCHMARKS:
+        raise ConfigError(f"unknown benchmark {e.benchmark!r}; choose one of: {', '.join(BENCHMARKS)}")
+    if e.executor not in EXECUTORS:
+        raise ConfigError(f"unknown executor {e.executor!r}; choose one of: {', '.join(EXECUTORS)}")
+    if e.env not in ENVS:
+        raise ConfigError(f"unknown env {e.env!r}; choose one of: {', '.join(ENVS)}")
+    if e.episodes < 1:
+        raise ConfigError(f"eval.episodes must be at least 1, got {e.episodes}")
+    if e.workers < 1:
+        raise ConfigError(f"eval.workers must be at least 1, got {e.workers}")
+    if not e.success_radius_m > 0:
+        raise ConfigError(f"eval.success_radius_m must be positive, got {e.success_radius_m}")
+    if e.data and not Path(e.data).exists():
+        raise ConfigError(f"benchmark data {e.data!r} does not exist")
+
+
+def env_kind(config: MetaNavConfig) -> str:
+    """``embedded`` or ``habitat``: the one option that switches embedded ↔ real benchmark."""
+    if config.eval.env != "auto":
+        return config.eval.env
+    return "habitat" if config.eval.data else "embedded"
+
+
+def load_episodes(config: MetaNavConfig) -> list[Episode]:
+    """The first ``eval.episodes`` episodes of the real files, or that many generated ones."""
+    e = config.eval
+    n = int(e.episodes)
+    if not e.data:
+        from metanav.sim.episodes import make_episodes
+
+        return list(make_episodes(e.benchmark, n, int(e.seed), config))[:n]
+    if e.benchmark == "goat":
+        from metanav.benchmarks.goat import load_goat
+
+        episodes = load_goat(e.data)
+    elif e.benchmark == "ovon":
+        from metanav.benchmarks.ovon import load_ovon
+
+        episodes = load_ovon(e.data)
+    else:
+        from metanav.benchmarks.aeqa import load_aeqa
+
+        episodes = load_aeqa(e.data)
+    if not episodes:
+        raise ConfigError(f"no {e.benchmark} episodes found in {e.data}")
+    return list(episodes)[:n]
+
+
+# --------------------------------------------------------------------------------------------------
+# What each worker builds
+# --------------------------------------------------------------------------------------------------
+
+
+class Factory(Protocol):
+    """Builds a worker's environment and backend, and a fresh agent per episode (picklable)."""
+
+    def make_env(self, config: MetaNavConfig) -> Any: ...
+
+    def make_backend(self, config: MetaNavConfig) -> Any: ...
+
+    def make_agent(self, config: MetaNavConfig, env: Any, backend: Any, seed: int) -> Any: ...
+
+
+class DefaultFactory:
+    """The real stack: embedded or habitat env, the configured reasoning backend, MetaNav agents."""
+
+    def make_env(self, config: MetaNavConfig) -> Any:
+        if env_kind(config) == "embedded":
+            from metanav.envs.embedded import EmbeddedEnv
+
+            return EmbeddedEnv(config)
+        from metanav.envs.habitat import HabitatEnv
+
+        return HabitatEnv(config)
+
+    def make_backend(self, config: MetaNavConfig) -> Any:
+        from metanav.reasoning import build_backend
+
+        return build_backend(config.reasoning)
+
+    def make_agent(self, config: MetaNavConfig, env: Any, backend: Any, seed: int) -> Any:
+        from metanav.agent import build_agent
+        from metanav.perception import build_perception
+
+        perception = build_perception(config, env.semantic_categories())
+        return build_agent(config, perception, backend)
+
+
+def backend_judge(backend: Any) -> JudgeFn | None:
+    """The backend's ``judge`` call as the runner's judge function (None if it has none)."""
+    if backend is None or not hasattr(backend, "judge"):
+        return None
+    from metanav.reasoning.base import JudgeRequest
+
+    def judge(question: str, reference: str, extra: list[str], candidate: str | None) -> tuple[float, str, float]:
+        result = backend.judge(JudgeRequest(question, reference, candidate, list(extra)))
+        return float(result.score), str(result.status), float(result.latency_ms)
+
+    return judge
+
+
+def _seed_everything(seed: int, index: int) -> int:
+    """Seed Python, NumPy (and torch if loaded) for one episode; returns the episode seed."""
+    episode_seed = (int(seed) * 1_000_003 + int(index)) % (2**31 - 1)
+    random.seed(episode_seed)
+    np.random.seed(episode_seed)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.manual_seed(episode_seed)
+    return episode_seed
+
+
+class EpisodeWorker:
+    """One worker: its own environment and backend; a new agent for every episode."""
+
+    def __init__(self, config: MetaNavConfig, out_dir: str, factory: Factory) -> None:
+        self.config = config
+        self.out_dir = Path(out_dir)
+        self.factory = factory
+        self.env = factory.make_env(config)
+        self.backend = factory.make_backend(config)
+        self.judge = backend_judge(self.backend)
+
+    def run(self, index: int, episode: Episode) -> list[dict[str, Any]]:
+        """Run one episode, draw its pictures, return its records as JSON-ready dicts."""
+        seed = _seed_everything(self.config.eval.seed, index)
+        self.env.load_episode(episode)
+        agent = self.factory.make_agent(self.config, self.env, self.backend, seed)
+        ecfg = self.config.eval
+        observer = None
+        if ecfg.videos < 0 or index < ecfg.videos:
+            from metanav.viz.video import EpisodeRecorder
+
+            observer = EpisodeRecorder(goal_points_by_subtask=[goal_points(s) for s in episode.subtasks])
+        records = run_episode(
+            self.env, agent, episode, self.config, episode_index=index, judge=self.judge, observer=observer
+        )
+        if ecfg.pictures < 0 or index < ecfg.pictures:
+            self._pictures(index, episode, records, agent, observer)
+        return [r.to_dict() for r in records]
+
+    def _pictures(self, index: int, episode: Episode, records: list[SubtaskRecord], agent: Any, observer: Any) -> None:
+        from metanav.viz.topdown import draw_episode_map, episode_stem
+
+        folder = self.out_dir / rundir.PICTURES_DIR
+        folder.mkdir(parents=True, exist_ok=True)
+        stem = episode_stem(index, episode)
+        floor = getattr(self.env, "floor_plan", None)
+        plan = floor() if callable(floor) else None
+        draw_episode_map(folder / f"{stem}_map.png", episode, records, agent.snapshot(), floor_plan=plan)
+        if observer is not None:
+            observer.write(folder / f"{stem}.gif", floor_plan=plan)
+
+    def close(self) -> None:
+        for thing in (self.env, self.backend):
+            closer = getattr(thing, "close", None)
+            if callable(closer):
+                closer()
+
+
+# --------------------------------------------------------------------------------------------------
+# Executors
+# --------------------------------------------------------------------------------------------------
+
+_WORKER: EpisodeWorker | None = None
+
+
+def _init_pool_worker(config: MetaNavConfig, out_dir: str, factory: Factory) -> None:
+    global _WORKER
+    _WORKER = EpisodeWorker(config, out_dir, factory)
+
+
+def _run_in_pool_worker(index: int, episode: Episode) -> list[dict[str, Any]]:
+    assert _WORKER is not None, "pool worker was not initialised"
+    return _WORKER.run(index, episode)
+
+
+def _run_inline(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
+    worker = EpisodeWorker(config, out_dir, factory)
+    try:
+        for index, episode in pending:
+            yield worker.run(index, episode)
+    finally:
+        worker.close()
+
+
+def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
+    ctx = multiprocessing.get_context("spawn")
+    workers = min(int(config.eval.workers), len(pending))
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_pool_worker, initargs=(config, out_dir, factory)) as pool:
+        futures = {pool.submit(_run_in_pool_worker, i, ep) for i, ep in pending}
+        try:
+            while futures:
+                done, futures = wait(futures, return_when=FIRST_EXCEPTION)
+                for fut in done:
+                    yield fut.result()
+        finally:
+            for fut in futures:
+                fut.cancel()
+
+
+def _run_ray(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
+    try:
+        import ray
+        from ray.util import ActorPool
+    except ImportError as exc:
+        raise ConfigError("--executor ray needs the optional extra: pip install 'metanav[ray]'") from exc
+    workers = min(int(config.eval.workers), len(pending))
+    started_here = not ray.is_initialized()
+    if started_here:
+        # Workers import what the driver imports (also test helpers that live outside the package).
+        path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
+        ray.init(
+            _node_ip_address="127.0.0.1",
+            include_dashboard=False,
+            num_cpus=workers,
+            log_to_driver=False,
+            runtime_env={"env_vars": {"PYTHONPATH": path}},
+        )
+    try:
+        actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
+        actors = [actor_cls.remote(config, out_dir, factory) for _ in range(workers)]
+        pool = ActorPool(actors)
+        yield from pool.map_unordered(lambda actor, item: actor.run.remote(*item), list(pending))
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _executor(config: MetaNavConfig):
+    if config.eval.executor == "ray":
+        return _run_ray
+    return _run_inline if int(config.eval.workers) == 1 else _run_pool
+
+
+# --------------------------------------------------------------------------------------------------
+# The run
+# --------------------------------------------------------------------------------------------------
+
+
+def run_evaluation(
+    config: MetaNavConfig,
+    out_dir: str | Path,
+    *,
+    episodes: Sequence[Episode] | None = None,
+    factory: Factory | None = None,
+    label: str | None = None,
+) -> dict[str, Any]:
+    """Run (or finish) an evaluation into ``out_dir`` and return its summary.
+
+    ``episodes`` overrides the configured source (tests); ``factory`` the real stack (tests);
+    ``label`` names the configuration in reports (default ``config.agent.name``).
+    """
+    from metanav.evaluation.progress import Progress
+    from metanav.evaluation.report import write_outputs
+
+    check_eval_settings(config)
+    out = Path(out_dir)
+    rundir.check_run_dir(out, config)  # a folder of another config fails before episodes are even loaded
+    episode_list = list(episodes) if episodes is not None else load_episodes(config)
+    keys = [episode_key(ep) for ep in episode_list]
+    if len(set(keys)) != len(keys):
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        raise ConfigError(f"episode keys (scene|episode id) repeat: {dup[:5]}")
+    rundir.prepare_run_dir(out, config)
+    log_path = out / rundir.EPISODES_FILE
+    finished = rundir.load_finished(log_path)
+    finished = {k: v for k, v in finished.items() if k in set(keys)}
+    pending = [(i, ep) for i, ep in enumerate(episode_list) if episode_key(ep) not in finished]
+    progress = Progress(len(episode_list), list(finished.values()), enabled=bool(config.eval.progress))
+    try:
+        if pending:
+            with open(log_path, "a", encoding="utf-8") as fh:
+                for dicts in _executor(config)(config, str(out), factory or DefaultFactory(), pending):
+                    recs = [SubtaskRecord.from_dict(d) for d in dicts]
+                    rundir.append_episode(fh, recs)
+                    finished[recs[0].episode_key] = recs
+                    progress.update(recs)
+    finally:
+        progress.close()
+    records = sorted(
+        (r for recs in finished.values() for r in recs), key=lambda r: (r.episode_index, r.subtask_index)
+    )
+    return write_outputs(out, config, records, label or config.agent.name)

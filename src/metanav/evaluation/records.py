@@ -1,0 +1,93 @@
+"""The per-subtask record of an evaluation run and its JSON form (one line of ``episodes.jsonl``).
+
+Records are plain JSON (never pickles) so a run folder can be read by any tool, merged, compared and
+resumed. Every subtask of an episode carries ``num_subtasks``, which is how a resumed run tells a
+finished episode from a half-written one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+
+def _round_list(values: Any, digits: int = 3) -> list:
+    return [round(float(v), digits) for v in values]
+
+
+@dataclass
+class SubtaskRecord:
+    """What the harness measured for one subtask (an OVON / EQA episode has exactly one)."""
+
+    episode_key: str  # "<scene_id>|<episode_id>": unique across scenes (episode ids repeat per scene)
+    episode_index: int  # position in the run's episode list: the order of reports
+    episode_id: str
+    scene_id: str
+    benchmark: str
+    subtask_index: int
+    num_subtasks: int
+    goal_type: str
+    category: str
+    instruction: str
+    # Navigation outcome (None where the subtask has no goal positions, e.g. real A-EQA questions)
+    success: bool | None
+    spl: float | None
+    distance_to_goal_m: float | None
+    shortest_path_m: float | None  # d0: geodesic from this subtask's start to the nearest view point
+    path_length_m: float
+    steps: int
+    stopped: bool  # the agent ended the subtask itself (STOP / ANSWER) before the step budget
+    # Wandering diagnostic
+    revisit_rate: float
+    oscillations: int
+    path_redundancy: float | None
+    # Model use (paper Tables 6 and 7)
+    calls: dict[str, int] = field(default_factory=dict)
+    latency_ms: dict[str, list[float]] = field(default_factory=dict)
+    repaired_answers: int = 0
+    fallback_answers: int = 0
+    failures: list[str] = field(default_factory=list)
+    # EQA
+    question: str | None = None
+    answer: str | None = None
+    reference_answer: str | None = None
+    judge_mark: float | None = None
+    llm_match: float | None = None
+    llm_spl: float | None = None
+    reference_path_length_m: float | None = None
+    # Trace (pictures, debugging)
+    trajectory: list[list[float]] = field(default_factory=list)
+    reflection_points: list[list[float]] = field(default_factory=list)
+    reflections: list[dict[str, Any]] = field(default_factory=list)
+    wall_s: float = 0.0  # wall time of the subtask, model calls included
+    model_ms: float = 0.0  # time spent waiting for model calls (sum of model latencies)
+
+    def to_dict(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["trajectory"] = [_round_list(p) for p in self.trajectory]
+        data["reflection_points"] = [_round_list(p) for p in self.reflection_points]
+        data["latency_ms"] = {k: _round_list(v, 3) for k, v in self.latency_ms.items()}
+        for key in ("spl", "distance_to_goal_m", "shortest_path_m", "path_redundancy"):
+            value = data[key]
+            if value is not None and not math.isfinite(value):
+                data[key] = None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> "SubtaskRecord":
+        if not isinstance(data, dict):
+            raise ValueError(f"a subtask record must be a JSON object, got {type(data).__name__}")
+        names = {f.name for f in fields(cls)}
+        missing = [n for n in ("episode_key", "subtask_index", "num_subtasks") if n not in data]
+        if missing:
+            raise ValueError(f"subtask record lacks field(s) {missing}")
+        values = {k: v for k, v in data.items() if k in names}
+        for key in ("distance_to_goal_m", "shortest_path_m"):
+            if values.get(key) in ("inf", "-inf"):
+                values[key] = float(values[key])
+        return cls(**values)
+
+
+def total_calls(records: list[SubtaskRecord]) -> int:
+    return int(sum(sum(r.calls.values()) for r in records))

@@ -1,0 +1,209 @@
+"""Markdown reports: one run's ``report.md`` and the side-by-side tables of ablate / sweep / compare.
+
+Numbers are printed as percentages with their bootstrap CI, e.g. ``71.4 [65.0, 77.3]``, and every
+table says how many episodes (and subtasks) stand behind it.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from metanav.evaluation import rundir
+from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.summary import CALL_KEYS, LATENCY_KEYS, summarize
+
+LATENCY_LABELS = {
+    "projection": "Point cloud projection (D1)",
+    "fusion": "Memory fusion (D1)",
+    "scoring": "Unified scoring & penalty (D2)",
+    "vlm": "VLM inference (D2)",
+    "reflection": "Reflection & summary (D3)",
+}
+
+
+def pct(value: float | None, digits: int = 1) -> str:
+    return "–" if value is None else f"{100.0 * value:.{digits}f}"
+
+
+def num(value: float | None, digits: int = 2) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
+def with_ci(block: dict[str, Any] | None, scale: float = 100.0) -> str:
+    """``mean [low, high]`` of a headline block, scaled (100 for fractions, 1 for percentages)."""
+    if not block or block.get("mean") is None:
+        return "–"
+    mean, low, high = (block[k] * scale for k in ("mean", "ci_low", "ci_high"))
+    return f"{mean:.1f} [{low:.1f}, {high:.1f}]"
+
+
+def ms(value: float | None) -> str:
+    if value is None:
+        return "–"
+    return f"{value / 1000.0:.2f} s" if value >= 1000.0 else f"{value:.1f} ms"
+
+
+def _headline_table(s: dict[str, Any]) -> list[str]:
+    h = s["headline"]
+    level = int(round(100 * s.get("ci_level", 0.95)))
+    lines = [f"| metric | value [{level}% CI] | episodes | subtasks |", "|---|---|---|---|"]
+    for key, label, scale in (
+        ("success_rate", "SR (%)", 100.0),
+        ("spl", "SPL (%)", 100.0),
+        ("llm_match", "LLM-Match", 1.0),
+        ("llm_spl", "LLM-SPL", 1.0),
+    ):
+        block = h.get(key)
+        if block and block.get("mean") is not None:
+            lines.append(f"| {label} | {with_ci(block, scale)} | {block['episodes']} | {block['n']} |")
+    return lines
+
+
+def _goal_type_table(s: dict[str, Any]) -> list[str]:
+    lines = ["| goal type | SR (%) | SPL (%) | subtasks | episodes |", "|---|---|---|---|---|"]
+    for goal_type, b in s["per_goal_type"].items():
+        sr = f"{pct(b['success_rate'])} [{pct(b['success_rate_ci'][0])}, {pct(b['success_rate_ci'][1])}]"
+        spl = f"{pct(b['spl'])} [{pct(b['spl_ci'][0])}, {pct(b['spl_ci'][1])}]"
+        lines.append(f"| {goal_type} | {sr} | {spl} | {b['subtasks']} | {b['episodes']} |")
+    return lines
+
+
+def _calls_table(s: dict[str, Any]) -> list[str]:
+    calls = s["calls_per_episode"]
+    kinds = [k for k in CALL_KEYS] + sorted(k for k in calls if k not in CALL_KEYS and k != "total")
+    lines = ["| " + " | ".join(kinds + ["total"]) + " |", "|" + "---|" * (len(kinds) + 1)]
+    lines.append("| " + " | ".join(num(calls.get(k, 0.0), 1) for k in kinds + ["total"]) + " |")
+    return lines
+
+
+def _latency_table(s: dict[str, Any]) -> list[str]:
+    lines = ["| component | median per call | calls timed |", "|---|---|---|"]
+    for key, value in s["latency_ms"].items():
+        label = LATENCY_LABELS.get(key, key)
+        lines.append(f"| {label} | {ms(value)} | {s['latency_samples'].get(key, 0)} |")
+    return lines
+
+
+def render_report(summary: dict[str, Any], pictures: Sequence[str] = ()) -> str:
+    """The Markdown of one run's ``report.md``."""
+    s = summary
+    w, t = s["wandering"], s["timing"]
+    out = [
+        f"# {s['benchmark'].upper()} — {s['agent']}",
+        "",
+        f"{s['episodes']} episodes, {s['subtasks']} subtasks · preset `{s['preset']}` · reasoning "
+        f"`{s['reasoning']}` · perception `{s['perception']}` · success radius "
+        f"{s['settings']['success_radius_m']} m · ≤ {s['settings']['max_steps']} steps per subtask · "
+        f"data: {s['settings']['data']} · seed {s['settings']['seed']}",
+        "",
+        "## Headline",
+        "",
+        *_headline_table(s),
+        "",
+        "Confidence intervals: percentile bootstrap over whole episodes "
+        "(the subtasks of a GOAT episode are resampled together).",
+        "",
+    ]
+    if s["per_goal_type"] and s["benchmark"] != "eqa":
+        out += ["## By goal type", "", *_goal_type_table(s), ""]
+    out += [
+        "## Model calls per episode",
+        "",
+        *_calls_table(s),
+        "",
+        f"Model answers repaired: {s['repaired_answers']}, fell back to a default: {s['fallback_answers']}; "
+        f"recorded failures: {s['failures']}.",
+        "",
+        "## Latency (median per call)",
+        "",
+        *_latency_table(s),
+        "",
+        "## Wandering diagnostic",
+        "",
+        "| revisit rate | oscillations / subtask | path redundancy (all) | path redundancy (successes) |",
+        "|---|---|---|---|",
+        f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} | {num(w['path_redundancy'])} "
+        f"| {num(w['path_redundancy_successful'])} |",
+        "",
+        "Revisit rate: share of steps that return within the revisit radius of a position held several "
+        "steps earlier; oscillation: a reversal of the move direction; path redundancy: path length / "
+        "shortest path.",
+        "",
+        "## Time",
+        "",
+        f"{num(t['wall_s_per_episode'])} s per episode, {num(t['wall_ms_per_step'], 1)} ms per step "
+        f"({num(t['wall_ms_per_step_excluding_model'], 1)} ms without model calls), "
+        f"{num(t['steps_per_subtask'], 1)} steps per subtask, {pct(t['stopped_fraction'])}% of subtasks "
+        "ended by the agent itself.",
+        "",
+    ]
+    if pictures:
+        out += ["## Pictures", ""]
+        for rel in pictures:
+            out.append(f"![{Path(rel).stem}]({rel})" if rel.endswith((".png", ".gif")) else f"- {rel}")
+        out.append("")
+    return "\n".join(out)
+
+
+def write_outputs(out_dir: Path, config: Any, records: list[SubtaskRecord], label: str) -> dict[str, Any]:
+    """Write ``summary.json``, the report plots and ``report.md``; return the summary."""
+    from metanav.viz.plots import plot_calls, plot_goal_types
+
+    out_dir = Path(out_dir)
+    summary = summarize(records, config, label)
+    rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)
+    pictures: list[str] = []
+    pics = out_dir / rundir.PICTURES_DIR
+    pics.mkdir(exist_ok=True)
+    if summary["per_goal_type"] and summary["benchmark"] != "eqa":
+        plot_goal_types(summary, pics / "sr_spl_by_goal_type.png")
+        pictures.append(f"{rundir.PICTURES_DIR}/sr_spl_by_goal_type.png")
+    plot_calls({label: summary}, pics / "calls_per_episode.png")
+    pictures.append(f"{rundir.PICTURES_DIR}/calls_per_episode.png")
+    maps = sorted(p.name for p in pics.glob("*_map.png"))[:6]
+    gifs = sorted(p.name for p in pics.glob("*.gif"))[:2]
+    pictures += [f"{rundir.PICTURES_DIR}/{n}" for n in maps + gifs]
+    (out_dir / rundir.REPORT_FILE).write_text(render_report(summary, pictures), encoding="utf-8")
+    return summary
+
+
+def load_summary(run_dir: Path) -> dict[str, Any]:
+    path = Path(run_dir) / rundir.SUMMARY_FILE
+    if not path.is_file():
+        raise FileNotFoundError(f"{run_dir} has no {rundir.SUMMARY_FILE} (not a finished metanav run)")
+    return json.loads(path.read_text(encoding="utf-8"))
+
+
+def comparison_table(rows: Sequence[tuple[str, dict[str, Any]]], first_header: str = "configuration") -> str:
+    """A side-by-side Markdown table (paper Table 5 shape) of several summaries."""
+    is_eqa = all(s["benchmark"] == "eqa" for _, s in rows)
+    goal_types: list[str] = []
+    for _, s in rows:
+        for g in s["per_goal_type"]:
+            if g not in goal_types and not is_eqa:
+                goal_types.append(g)
+    head = [first_header]
+    head += ["LLM-Match", "LLM-SPL"] if is_eqa else ["SR (%)", "SPL (%)"]
+    head += [f"SR {g}" for g in goal_types] if len(goal_types) > 1 else []
+    head += ["calls/ep", "revisit %", "redundancy", "episodes"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for name, s in rows:
+        h = s["headline"]
+        cells = [name]
+        if is_eqa:
+            cells += [with_ci(h["llm_match"], 1.0), with_ci(h["llm_spl"], 1.0)]
+        else:
+            cells += [with_ci(h["success_rate"]), with_ci(h["spl"])]
+        if len(goal_types) > 1:
+            cells += [pct(s["per_goal_type"].get(g, {}).get("success_rate")) for g in goal_types]
+        cells += [
+            num(s["calls_per_episode"].get("total"), 1),
+            pct(s["wandering"]["revisit_rate"]),
+            num(s["wandering"]["path_redundancy"]),
+            str(s["episodes"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,233 @@
+"""Drive one episode: the Habitat-style loop between an environment and an agent, and its metrics.
+
+``run_episode`` is the whole contract between the harness and the two sides: it calls
+``env.load_episode``, then for each subtask ``env.instruction(i)``, ``agent.reset(instruction,
+new_episode=(i == 0))``, ``env.observe(first=...)`` and alternates ``agent.act`` / ``env.execute`` for
+at most ``config.agent.max_steps`` decisions or until the agent stops (STOP / ANSWER). GOAT subtasks
+chain: the map and memory carry over and each subtask starts where the previous one ended. The
+positions the metrics use come from the environment (``env.pose``), never from the agent.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from metanav.agent.base import AgentReport, NavigationAgent
+from metanav.envs.base import Environment
+from metanav.evaluation import metrics
+from metanav.evaluation.records import SubtaskRecord
+from metanav.types import ActionKind, Episode, GoalType, Observation, Subtask
+
+# Latency components that are waits for a foundation model (excluded in "model calls excluded").
+MODEL_COMPONENTS = ("vlm", "reflection", "summary", "answer")
+
+
+class StepObserver(Protocol):
+    """Receives each step (for videos); the runner works without one."""
+
+    def on_step(
+        self,
+        subtask_index: int,
+        observations: list[Observation],
+        agent: NavigationAgent,
+        trajectory: list[np.ndarray],
+    ) -> None: ...
+
+
+# A judge: (question, reference answer, extra answers, candidate) -> (mark 1..5, status, latency ms)
+JudgeFn = Callable[[str, str, list[str], "str | None"], tuple[float, str, float]]
+
+
+def episode_key(episode: Episode) -> str:
+    """Unique key of an episode across scenes (real files reuse episode ids in every scene)."""
+    return f"{episode.scene_id}|{episode.episode_id}"
+
+
+def goal_points(subtask: Subtask) -> list[np.ndarray]:
+    """Where the subtask counts as reached: every view point of every accepted goal instance, or the
+    instance positions for goals that carry none."""
+    points: list[np.ndarray] = []
+    for goal in subtask.goals:
+        if goal.view_points:
+            points.extend(np.asarray(v, dtype=np.float64) for v in goal.view_points)
+        else:
+            points.append(np.asarray(goal.position, dtype=np.float64))
+    return points
+
+
+def _forward_view(observations: list[Observation]) -> Observation | None:
+    for obs in observations:
+        if obs.view_index == 0:
+            return obs
+    return observations[0] if observations else None
+
+
+def _model_ms(report: AgentReport) -> float:
+    return float(sum(sum(report.latency_ms.get(k, [])) for k in MODEL_COMPONENTS))
+
+
+def _geodesic(env: Environment, start: np.ndarray, points: list[np.ndarray]) -> float | None:
+    if not points:
+        return None
+    return float(env.geodesic_distance(np.asarray(start, dtype=np.float64), points))
+
+
+def _nav_outcome(
+    env: Environment, start: np.ndarray, end: np.ndarray, points: list[np.ndarray], travelled: float,
+    radius: float,
+) -> tuple[bool | None, float | None, float | None, float | None]:
+    """(success, spl, distance to goal at the end, d0)."""
+    d0 = _geodesic(env, start, points)
+    d_end = _geodesic(env, end, points)
+    if d0 is None or d_end is None:
+        return None, None, d_end, d0
+    success = metrics.is_success(d_end, radius)
+    spl = metrics.spl(success, d0, travelled) if math.isfinite(d0) else 0.0
+    return success, spl, d_end, d0
+
+
+def run_episode(
+    env: Environment,
+    agent: NavigationAgent,
+    episode: Episode,
+    config: Any,
+    *,
+    episode_index: int = 0,
+    judge: JudgeFn | None = None,
+    observer: StepObserver | None = None,
+) -> list[SubtaskRecord]:
+    """Run every subtask of ``episode`` and return one :class:`SubtaskRecord` per subtask.
+
+    ``config`` is a :class:`~metanav.config.MetaNavConfig` (``agent.max_steps``, ``eval.*``).
+    ``judge`` marks EQA answers (LLM-Match); without one EQA records carry no mark.
+    """
+    if not episode.subtasks:
+        raise ValueError(f"episode {episode.episode_id!r} of {episode.scene_id!r} has no subtasks")
+    max_steps = int(config.agent.max_steps)
+    if max_steps <= 0:
+        raise ValueError(f"agent.max_steps must be positive, got {max_steps}")
+    env.load_episode(episode)
+    records: list[SubtaskRecord] = []
+    for i, subtask in enumerate(episode.subtasks):
+        records.append(
+            _run_subtask(env, agent, episode, i, subtask, config, max_steps, episode_index, judge, observer)
+        )
+    return records
+
+
+def _run_subtask(
+    env: Environment,
+    agent: NavigationAgent,
+    episode: Episode,
+    i: int,
+    subtask: Subtask,
+    config: Any,
+    max_steps: int,
+    episode_index: int,
+    judge: JudgeFn | None,
+    observer: StepObserver | None,
+) -> SubtaskRecord:
+    started = time.perf_counter()
+    instruction = env.instruction(i)
+    agent.reset(instruction, new_episode=(i == 0))
+    start = env.pose.position.copy()
+    trajectory: list[np.ndarray] = [start]
+    reflection_points: list[list[float]] = []
+    observations = env.observe(first=(i == 0))
+    decisions = 0
+    stopped = False
+    answer: str | None = None
+    n_reflections = 0
+    while decisions < max_steps:
+        action = agent.act(observations)
+        decisions += 1
+        if observer is not None:
+            observer.on_step(i, observations, agent, trajectory)
+        now_reflections = len(agent.report().reflections)
+        if now_reflections > n_reflections:
+            reflection_points.append(trajectory[-1].tolist())
+            n_reflections = now_reflections
+        if action.kind == ActionKind.STOP:
+            stopped = True
+            break
+        if action.kind == ActionKind.ANSWER:
+            stopped = True
+            answer = action.answer
+            break
+        result = env.execute(action)
+        trajectory.append(np.asarray(result.pose.position, dtype=np.float64).copy())
+        observations = result.observations or env.observe(first=False)
+    report = agent.report()
+    if answer is None:
+        answer = report.answer
+    end = env.pose.position.copy()
+    travelled = metrics.path_length(trajectory)
+    ecfg = config.eval
+    success, spl, d_end, d0 = _nav_outcome(
+        env, start, end, goal_points(subtask), travelled, float(ecfg.success_radius_m)
+    )
+    record = SubtaskRecord(
+        episode_key=episode_key(episode),
+        episode_index=episode_index,
+        episode_id=str(episode.episode_id),
+        scene_id=str(episode.scene_id),
+        benchmark=str(episode.benchmark),
+        subtask_index=i,
+        num_subtasks=len(episode.subtasks),
+        goal_type=subtask.goal_type.value,
+        category=subtask.category,
+        instruction=(instruction.text or instruction.category or "")[:300],
+        success=success,
+        spl=spl,
+        distance_to_goal_m=d_end,
+        shortest_path_m=d0,
+        path_length_m=travelled,
+        steps=len(trajectory) - 1,
+        stopped=stopped,
+        revisit_rate=metrics.revisit_rate(trajectory, ecfg.revisit_radius_m, ecfg.revisit_min_gap),
+        oscillations=metrics.oscillation_count(trajectory, ecfg.oscillation_angle_deg),
+        path_redundancy=None if d0 is None else metrics.path_redundancy(travelled, d0),
+        calls={k: int(v) for k, v in report.calls.items()},
+        latency_ms={k: [float(x) for x in v] for k, v in report.latency_ms.items()},
+        repaired_answers=int(report.repaired_answers),
+        fallback_answers=int(report.fallback_answers),
+        failures=[str(f) for f in report.failures],
+        trajectory=[p.tolist() for p in trajectory],
+        reflection_points=reflection_points,
+        reflections=[r.to_dict() for r in report.reflections],
+        model_ms=_model_ms(report),
+    )
+    if subtask.goal_type == GoalType.QUESTION:
+        _score_answer(record, subtask, episode, answer, judge)
+    record.wall_s = time.perf_counter() - started
+    return record
+
+
+def _score_answer(
+    record: SubtaskRecord, subtask: Subtask, episode: Episode, answer: str | None, judge: JudgeFn | None
+) -> None:
+    """Fill the EQA fields: the judge's mark, LLM-Match and LLM-SPL (DESIGN §3)."""
+    record.question = subtask.question or record.instruction
+    record.answer = answer
+    record.reference_answer = subtask.answer
+    record.reference_path_length_m = episode.reference_path_length
+    if judge is None or subtask.answer is None:
+        return
+    if answer is None or not str(answer).strip():
+        mark, status, latency = 1.0, "parsed", 0.0  # OpenEQA: a missing answer scores 1, no call
+    else:
+        mark, status, latency = judge(record.question, subtask.answer, list(subtask.extra_answers), answer)
+        record.calls["judge"] = record.calls.get("judge", 0) + 1
+        record.latency_ms.setdefault("judge", []).append(float(latency))
+        if status == "repaired":
+            record.repaired_answers += 1
+        elif status == "fallback":
+            record.fallback_answers += 1
+    record.judge_mark = float(mark)
+    record.llm_match = metrics.llm_match_score(mark)
+    record.llm_spl = metrics.llm_spl(record.llm_match, episode.reference_path_length, record.path_length_m)

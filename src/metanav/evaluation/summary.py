@@ -1,0 +1,157 @@
+"""Turn a run's subtask records into ``summary.json``: the paper's tables as numbers.
+
+SR and SPL are fractions in [0, 1] (the report prints percentages); LLM-Match and LLM-SPL are
+OpenEQA's percentages in [0, 100]. Every headline number comes with a bootstrap CI over episodes and
+the number of episodes (and subtasks) behind it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from metanav.evaluation import metrics
+from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.runner import MODEL_COMPONENTS
+
+# Paper Table 6 rows; always present in ``latency_ms`` (None when a run reported no such timing).
+LATENCY_KEYS = ("projection", "fusion", "scoring", "vlm", "reflection")
+# Paper Table 7 columns; always present in ``calls_per_episode``.
+CALL_KEYS = ("navigation", "reflection", "summary")
+GOAL_TYPE_ORDER = ("object", "description", "image", "question")
+
+
+def _by_episode(records: list[SubtaskRecord]) -> dict[str, list[SubtaskRecord]]:
+    groups: dict[str, list[SubtaskRecord]] = defaultdict(list)
+    for r in sorted(records, key=lambda r: (r.episode_index, r.subtask_index)):
+        groups[r.episode_key].append(r)
+    return dict(groups)
+
+
+def _groups(
+    episodes: dict[str, list[SubtaskRecord]], value: Callable[[SubtaskRecord], float | None],
+    keep: Callable[[SubtaskRecord], bool] = lambda r: True,
+) -> list[list[float]]:
+    out = []
+    for recs in episodes.values():
+        vals = [value(r) for r in recs if keep(r)]
+        out.append([float(v) for v in vals if v is not None and math.isfinite(float(v))])
+    return out
+
+
+def _headline(groups: list[list[float]], config: Any) -> dict[str, Any]:
+    e = config.eval
+    return metrics.headline(groups, int(e.bootstrap_samples), float(e.ci_level), int(e.seed))
+
+
+def _nav_block(episodes: dict[str, list[SubtaskRecord]], config: Any, keep=lambda r: True) -> dict[str, Any]:
+    sr = _headline(_groups(episodes, lambda r: None if r.success is None else float(r.success), keep), config)
+    spl = _headline(_groups(episodes, lambda r: r.spl, keep), config)
+    return {"success_rate": sr, "spl": spl}
+
+
+def _calls_per_episode(episodes: dict[str, list[SubtaskRecord]]) -> dict[str, float]:
+    kinds = set(CALL_KEYS)
+    for recs in episodes.values():
+        for r in recs:
+            kinds.update(r.calls)
+    n = max(len(episodes), 1)
+    out = {k: sum(r.calls.get(k, 0) for recs in episodes.values() for r in recs) / n for k in sorted(kinds)}
+    out["total"] = sum(v for k, v in out.items() if k != "judge")
+    return out
+
+
+def _latency(records: list[SubtaskRecord]) -> tuple[dict[str, float | None], dict[str, int]]:
+    values: dict[str, list[float]] = defaultdict(list)
+    for r in records:
+        for key, vals in r.latency_ms.items():
+            values[key].extend(vals)
+    keys = list(LATENCY_KEYS) + sorted(k for k in values if k not in LATENCY_KEYS)
+    return (
+        {k: metrics.median_or_none(values.get(k, [])) for k in keys},
+        {k: len(values.get(k, [])) for k in keys},
+    )
+
+
+def _wandering(records: list[SubtaskRecord]) -> dict[str, Any]:
+    return {
+        "revisit_rate": metrics.mean_or_none([r.revisit_rate for r in records]),
+        "oscillations_per_subtask": metrics.mean_or_none([float(r.oscillations) for r in records]),
+        "path_redundancy": metrics.mean_or_none([r.path_redundancy for r in records]),
+        "path_redundancy_successful": metrics.mean_or_none(
+            [r.path_redundancy for r in records if r.success]
+        ),
+    }
+
+
+def _timing(episodes: dict[str, list[SubtaskRecord]], records: list[SubtaskRecord]) -> dict[str, Any]:
+    steps = sum(max(r.steps, 0) for r in records)
+    decisions = sum(max(r.steps, 0) + int(r.stopped) for r in records)
+    wall = sum(r.wall_s for r in records)
+    model_s = sum(r.model_ms for r in records) / 1000.0
+    return {
+        "wall_s_per_episode": wall / max(len(episodes), 1),
+        "wall_ms_per_step": 1000.0 * wall / max(decisions, 1),
+        "wall_ms_per_step_excluding_model": 1000.0 * max(wall - model_s, 0.0) / max(decisions, 1),
+        "model_s_per_episode": model_s / max(len(episodes), 1),
+        "steps_per_subtask": steps / max(len(records), 1),
+        "stopped_fraction": sum(int(r.stopped) for r in records) / max(len(records), 1),
+        "path_length_m_per_subtask": float(np.mean([r.path_length_m for r in records])) if records else None,
+        "model_components": list(MODEL_COMPONENTS),
+    }
+
+
+def summarize(records: list[SubtaskRecord], config: Any, label: str) -> dict[str, Any]:
+    """The summary of a run (see the module docstring for units)."""
+    episodes = _by_episode(records)
+    nav = _nav_block(episodes, config)
+    types_present = {r.goal_type for r in records}
+    per_type = {}
+    for goal_type in [t for t in GOAL_TYPE_ORDER if t in types_present] + sorted(types_present - set(GOAL_TYPE_ORDER)):
+        block = _nav_block(episodes, config, keep=lambda r, t=goal_type: r.goal_type == t)
+        per_type[goal_type] = {
+            "success_rate": block["success_rate"]["mean"],
+            "spl": block["spl"]["mean"],
+            "success_rate_ci": [block["success_rate"]["ci_low"], block["success_rate"]["ci_high"]],
+            "spl_ci": [block["spl"]["ci_low"], block["spl"]["ci_high"]],
+            "subtasks": sum(1 for r in records if r.goal_type == goal_type),
+            "episodes": block["success_rate"]["episodes"] or block["spl"]["episodes"],
+        }
+    llm_match = _headline(_groups(episodes, lambda r: r.llm_match), config)
+    llm_spl = _headline(_groups(episodes, lambda r: r.llm_spl), config)
+    latency, latency_calls = _latency(records)
+    summary = {
+        "benchmark": str(config.eval.benchmark),
+        "agent": label,
+        "preset": str(config.preset),
+        "reasoning": f"{config.reasoning.backend}" + (f":{config.reasoning.model}" if config.reasoning.backend != "offline" else ""),
+        "perception": str(getattr(config.perception, "backend", getattr(config.perception, "name", ""))),
+        "episodes": len(episodes),
+        "subtasks": len(records),
+        "success_rate": nav["success_rate"]["mean"],
+        "spl": nav["spl"]["mean"],
+        "llm_match": llm_match["mean"],
+        "llm_spl": llm_spl["mean"],
+        "ci_level": float(config.eval.ci_level),
+        "headline": {"success_rate": nav["success_rate"], "spl": nav["spl"], "llm_match": llm_match, "llm_spl": llm_spl},
+        "per_goal_type": per_type,
+        "calls_per_episode": _calls_per_episode(episodes),
+        "latency_ms": latency,
+        "latency_samples": latency_calls,
+        "wandering": _wandering(records),
+        "repaired_answers": int(sum(r.repaired_answers for r in records)),
+        "fallback_answers": int(sum(r.fallback_answers for r in records)),
+        "failures": int(sum(len(r.failures) for r in records)),
+        "timing": _timing(episodes, records),
+        "settings": {
+            "seed": int(config.eval.seed),
+            "success_radius_m": float(config.eval.success_radius_m),
+            "max_steps": int(config.agent.max_steps),
+            "data": str(config.eval.data) or "embedded",
+        },
+    }
+    return summary

@@ -1,0 +1,226 @@
+"""Top-down episode maps like the paper's Figures 1 and 7.
+
+Drawn from what the agent built (``MapSnapshot``: occupancy, frontiers, objects) and what the harness
+measured (the trajectory, where reflection fired, the Avoid / Try advice), plus the goal from the
+episode. Where the environment offers its true floor plan (``env.floor_plan()``, embedded houses) it
+is drawn underneath, so one sees what the agent had not explored.
+
+Map convention (same as :class:`~metanav.agent.base.MapSnapshot`): ``grid[row, col]`` covers world
+``x = origin_x + col·res``, ``z = origin_z + row·res``; the picture has x to the right and z down.
+"""
+
+from __future__ import annotations
+
+import re
+import zlib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
+
+from metanav.agent.base import MapSnapshot
+from metanav.types import Episode
+
+FloorPlan = tuple[np.ndarray, tuple[float, float], float]  # image (H, W[, 3]), origin (x, z), metres/cell
+
+
+def episode_stem(index: int, episode: Episode) -> str:
+    """A safe file stem for an episode's pictures: ``0003_<scene>_<episode id>``."""
+    scene = Path(str(episode.scene_id)).name.split(".")[0]
+    raw = f"{index:04d}_{scene}_{episode.episode_id}"
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", raw)[:80]
+
+
+def _extent(shape: Sequence[int], origin_xz: Sequence[float], res: float) -> list[float]:
+    h, w = shape[0], shape[1]
+    x0, z0 = float(origin_xz[0]), float(origin_xz[1])
+    return [x0, x0 + w * res, z0 + h * res, z0]
+
+
+def occupancy_rgba(occupancy: np.ndarray, over_plan: bool) -> np.ndarray:
+    """(H, W, 4) float RGBA: unknown grey (transparent over a floor plan), free light blue, occupied dark."""
+    occ = np.asarray(occupancy)
+    rgba = np.zeros(occ.shape + (4,), dtype=np.float32)
+    rgba[occ < 0] = (0.85, 0.85, 0.85, 0.0 if over_plan else 1.0)
+    rgba[occ == 0] = (0.62, 0.80, 0.97, 0.55 if over_plan else 1.0)
+    rgba[occ > 0] = (0.15, 0.15, 0.2, 0.75 if over_plan else 1.0)
+    return rgba
+
+
+def plan_rgb(plan: np.ndarray) -> np.ndarray:
+    """A floor plan image as RGB floats: boolean/integer grids as navigable = white, other = grey."""
+    img = np.asarray(plan)
+    if img.ndim == 3:
+        return img.astype(np.float32) / (255.0 if img.dtype == np.uint8 else 1.0)
+    if img.dtype == np.bool_ or img.max() <= 1:
+        out = np.full(img.shape + (3,), 0.45, dtype=np.float32)
+        out[img.astype(bool)] = 0.97
+        return out
+    g = img.astype(np.float32) / 255.0
+    return np.stack([g, g, g], axis=-1)
+
+
+def category_color(category: str) -> tuple[float, float, float]:
+    """A stable colour per category (hash → hue)."""
+    import colorsys
+
+    h = (zlib.crc32(category.encode()) % 360) / 360.0
+    return colorsys.hsv_to_rgb(h, 0.75, 0.85)
+
+
+def _trajectory(records: Sequence[Any]) -> tuple[np.ndarray, list[int]]:
+    points: list[list[float]] = []
+    starts: list[int] = []
+    for rec in records:
+        starts.append(len(points))
+        traj = rec.trajectory if points == [] else rec.trajectory[1:]
+        points.extend(traj)
+    return np.asarray(points, dtype=np.float64).reshape(-1, 3), starts
+
+
+def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: list[int]) -> None:
+    if len(points) >= 2:
+        xz = points[:, [0, 2]]
+        segs = np.stack([xz[:-1], xz[1:]], axis=1)
+        lc = LineCollection(segs, cmap="viridis", linewidths=2.4, zorder=5)
+        lc.set_array(np.arange(len(segs), dtype=float))
+        ax.add_collection(lc)
+        cbar = fig.colorbar(lc, ax=ax, fraction=0.035, pad=0.02)
+        cbar.set_label("step")
+    if len(points):
+        ax.plot(points[0, 0], points[0, 2], "o", color="#2ca02c", ms=9, mec="k", zorder=7, label="start")
+        ax.plot(points[-1, 0], points[-1, 2], "s", color="#ffbf00", ms=8, mec="k", zorder=7, label="end")
+        for k, s in enumerate(starts[1:], start=2):
+            ax.annotate(str(k), points[s, [0, 2]], fontsize=7, color="k", zorder=8,
+                        bbox=dict(boxstyle="circle,pad=0.15", fc="w", alpha=0.8))
+
+
+def _draw_map(ax: Any, snapshot: MapSnapshot | None, floor_plan: FloorPlan | None) -> None:
+    if floor_plan is not None:
+        img, origin, res = floor_plan
+        ax.imshow(plan_rgb(img), extent=_extent(np.asarray(img).shape, origin, res), interpolation="nearest", zorder=0)
+    if snapshot is not None and snapshot.occupancy is not None and np.asarray(snapshot.occupancy).size:
+        occ = np.asarray(snapshot.occupancy)
+        ax.imshow(occupancy_rgba(occ, floor_plan is not None), extent=_extent(occ.shape, snapshot.origin_xz, snapshot.resolution_m), interpolation="nearest", zorder=1)
+
+
+def _draw_frontiers_objects(ax: Any, snapshot: MapSnapshot | None) -> None:
+    if snapshot is None:
+        return
+    for f in snapshot.frontiers:
+        lo, hi = np.asarray(f.extent_min), np.asarray(f.extent_max)
+        ax.add_patch(Rectangle((lo[0], lo[2]), max(hi[0] - lo[0], 0.1), max(hi[2] - lo[2], 0.1),
+                               fill=False, ec="#ff7f0e", lw=1.2, zorder=3))
+        ax.plot(f.centroid[0], f.centroid[2], "+", color="#ff7f0e", ms=7, zorder=3)
+        ax.annotate(f"F{f.region_id}", (f.centroid[0], f.centroid[2]), fontsize=6, color="#b35900", zorder=3)
+    for k, obj in enumerate(snapshot.objects):
+        c = obj.centroid
+        ax.plot(c[0], c[2], "o", color=category_color(obj.category), ms=4.5, mec="k", mew=0.4, zorder=4)
+        if k < 40:
+            ax.annotate(obj.category, (c[0], c[2]), fontsize=5, xytext=(2, 2), textcoords="offset points", zorder=4)
+
+
+def _draw_goals(ax: Any, episode: Episode, records: Sequence[Any]) -> None:
+    for i, subtask in enumerate(episode.subtasks):
+        for goal in subtask.goals:
+            p = np.asarray(goal.position)
+            ax.plot(p[0], p[2], "*", color="#d62728", ms=14, mec="k", mew=0.6, zorder=6)
+            if len(episode.subtasks) > 1:
+                ax.annotate(f"G{i + 1}", (p[0], p[2]), fontsize=7, color="#d62728", xytext=(4, -8), textcoords="offset points", zorder=6)
+            vps = np.asarray(goal.view_points, dtype=np.float64).reshape(-1, 3)
+            if len(vps):
+                ax.plot(vps[:, 0], vps[:, 2], ".", color="#d62728", ms=2.5, alpha=0.6, zorder=2)
+
+
+def _draw_reflections(ax: Any, records: Sequence[Any], snapshot: MapSnapshot | None) -> None:
+    frontier_at = {f.region_id: f.centroid for f in (snapshot.frontiers if snapshot else [])}
+    for rec in records:
+        for p in rec.reflection_points:
+            ax.plot(p[0], p[2], "^", color="#e377c2", ms=10, mec="k", zorder=8)
+        for refl in rec.reflections:
+            for x, z, r in refl.get("avoid_regions", []):
+                ax.add_patch(Circle((x, z), max(r, 0.2), color="#d62728", alpha=0.18, zorder=2))
+                ax.add_patch(Circle((x, z), max(r, 0.2), fill=False, ec="#d62728", ls="--", lw=1, zorder=2))
+            for fid in refl.get("try_frontier_ids", []):
+                if fid in frontier_at:
+                    c = frontier_at[fid]
+                    ax.add_patch(Circle((c[0], c[2]), 0.6, fill=False, ec="#2ca02c", lw=1.6, ls="-.", zorder=3))
+
+
+def _legend(ax: Any) -> None:
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], marker="o", color="#2ca02c", ls="", mec="k", label="start"),
+        Line2D([], [], marker="s", color="#ffbf00", ls="", mec="k", label="end"),
+        Line2D([], [], marker="*", color="#d62728", ls="", ms=10, mec="k", label="goal"),
+        Line2D([], [], marker="+", color="#ff7f0e", ls="", label="frontier"),
+        Line2D([], [], marker="o", color="#888", ls="", ms=4, mec="k", label="map object"),
+        Line2D([], [], marker="^", color="#e377c2", ls="", mec="k", label="reflection"),
+        Line2D([], [], color="#d62728", ls="--", label="Avoid"),
+        Line2D([], [], color="#2ca02c", ls="-.", label="Try"),
+    ]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.18, 1.0), fontsize=7, frameon=False)
+
+
+def _bounds(points: np.ndarray, snapshot: MapSnapshot | None, episode: Episode, floor_plan: FloorPlan | None) -> tuple[float, float, float, float]:
+    xs: list[float] = list(points[:, 0]) if len(points) else []
+    zs: list[float] = list(points[:, 2]) if len(points) else []
+    for s in episode.subtasks:
+        for g in s.goals:
+            xs.append(float(g.position[0]))
+            zs.append(float(g.position[2]))
+    grids = []
+    if floor_plan is not None:
+        grids.append((np.asarray(floor_plan[0]).shape, floor_plan[1], floor_plan[2]))
+    if snapshot is not None and snapshot.occupancy is not None:
+        grids.append((np.asarray(snapshot.occupancy).shape, snapshot.origin_xz, snapshot.resolution_m))
+    for shape, origin, res in grids:
+        e = _extent(shape, origin, res)
+        xs += [e[0], e[1]]
+        zs += [e[3], e[2]]
+    if not xs:
+        return (-1.0, 1.0, -1.0, 1.0)
+    pad = 0.5
+    return (min(xs) - pad, max(xs) + pad, min(zs) - pad, max(zs) + pad)
+
+
+def draw_episode_map(
+    path: Path,
+    episode: Episode,
+    records: Sequence[Any],
+    snapshot: MapSnapshot | None,
+    floor_plan: FloorPlan | None = None,
+) -> Path:
+    """Write the top-down PNG of one episode (all its subtasks) to ``path``."""
+    if not records:
+        raise ValueError(f"no records to draw for episode {episode.episode_id!r}")
+    points, starts = _trajectory(records)
+    fig = Figure(figsize=(7.2, 6.0))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    _draw_map(ax, snapshot, floor_plan)
+    _draw_frontiers_objects(ax, snapshot)
+    _draw_goals(ax, episode, records)
+    _draw_reflections(ax, records, snapshot)
+    _draw_trajectory(ax, fig, points, starts)
+    x0, x1, z0, z1 = _bounds(points, snapshot, episode, floor_plan)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(z1, z0)  # z grows downwards, like the map rows
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    results = " ".join(
+        ("✓" if r.success else "✗" if r.success is not None else "·") + f"{r.goal_type[0]}" for r in records
+    )
+    ax.set_title(f"{episode.scene_id} · episode {episode.episode_id} · {results}", fontsize=9)
+    _legend(ax)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    return path
