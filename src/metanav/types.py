@@ -198,6 +198,10 @@ class Instruction:
     image: np.ndarray | None = None
     subtask_index: int = 0
     episode_id: str = ""
+    # Image goals only: the semantic sensor's instance ids of ``image`` (H, W), when the environment
+    # has a semantic sensor, so ground-truth perception can say what the goal image shows (the agent
+    # runs its perception on the goal image, like on any view). None without a semantic sensor.
+    image_semantic: np.ndarray | None = None
 
 
 class ActionKind(str, Enum):
