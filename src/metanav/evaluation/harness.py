@@ -131,7 +131,7 @@ class DefaultFactory:
         from metanav.agent import build_agent
         from metanav.perception import build_perception
 
-        perception = build_perception(config, env.semantic_categories())
+        perception = build_perception(config.perception, env.semantic_categories())
         return build_agent(config, perception, backend)
 
 

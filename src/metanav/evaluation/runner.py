@@ -23,8 +23,9 @@ from metanav.evaluation import metrics
 from metanav.evaluation.records import SubtaskRecord
 from metanav.types import ActionKind, Episode, GoalType, Observation, Subtask
 
-# Latency components that are waits for a foundation model (excluded in "model calls excluded").
-MODEL_COMPONENTS = ("vlm", "reflection", "summary", "answer")
+# Latency components that are waits for a foundation model (excluded in "model calls excluded"):
+# the agent reports frontier scoring as "vlm", reflection + summary calls as "reflection".
+MODEL_COMPONENTS = ("vlm", "reflection", "target_check", "answer")
 
 
 class StepObserver(Protocol):

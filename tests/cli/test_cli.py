@@ -1,0 +1,74 @@
+"""The command line: bad input fails with a clear message before any episode runs; compare prints
+a side-by-side table of finished runs."""
+
+from __future__ import annotations
+
+import pytest
+
+import evalfakes as F
+from metanav.cli import main
+from metanav.config import load_config
+from metanav.evaluation.harness import run_evaluation
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    try:
+        rc = main(list(argv))
+    except SystemExit as exc:  # argparse rejects choices itself
+        rc = int(exc.code)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_unknown_benchmark(capsys):
+    rc, _, err = _run(capsys, "eval", "--benchmark", "nope")
+    assert rc == 2 and "invalid choice: 'nope'" in err
+
+
+def test_unknown_agent(capsys, tmp_path):
+    rc, _, err = _run(capsys, "eval", "--agent", "no-such-agent", "--out", str(tmp_path / "x"))
+    assert rc == 2 and "unknown agent 'no-such-agent'" in err and "metanav" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_override_of_missing_key(capsys, tmp_path):
+    rc, _, err = _run(capsys, "eval", "--out", str(tmp_path / "x"), "planner.no_such_key=3")
+    assert rc == 2 and "no_such_key" in err
+    rc, _, err = _run(capsys, "eval", "--out", str(tmp_path / "x"), "planner.alpha")
+    assert rc == 2 and "key=value" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_output_folder_of_another_config(capsys, tmp_path):
+    out = tmp_path / "run"
+    flags = ["eval.benchmark=goat", "eval.episodes=1", "eval.progress=false", "eval.pictures=0", "eval.videos=0"]
+    run_evaluation(load_config("fast", "metanav", flags), out, episodes=F.make_goat_episodes(1), factory=F.FakeFactory())
+    before = (out / "episodes.jsonl").read_text()
+    rc, _, err = _run(capsys, "eval", "--episodes", "1", "--out", str(out), "--no-progress", "planner.alpha=0.7")
+    assert rc == 2 and "different config" in err and "planner.alpha" in err
+    assert (out / "episodes.jsonl").read_text() == before
+
+
+def test_sweep_and_ablate_bad_input(capsys, tmp_path):
+    rc, _, err = _run(capsys, "sweep", "--param", "nonsense", "--values", "1,2", "--out", str(tmp_path / "s"))
+    assert rc == 2 and "unknown sweep parameter 'nonsense'" in err
+    rc, _, err = _run(capsys, "sweep", "--param", "planner.no_key", "--values", "1,2", "--out", str(tmp_path / "s"))
+    assert rc == 2 and "no_key" in err
+    rc, _, err = _run(capsys, "ablate", "--variants", "metanav,bogus", "--out", str(tmp_path / "a"))
+    assert rc == 2 and "unknown agent 'bogus'" in err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "s").exists()
+
+
+def test_compare_prints_side_by_side(capsys, tmp_path):
+    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.bootstrap_samples=50"]
+    eps = F.make_goat_episodes(3)
+    run_evaluation(load_config("fast", "metanav", flags), tmp_path / "good", episodes=eps, factory=F.FakeFactory(), label="straight")
+    run_evaluation(load_config("fast", "metanav", flags), tmp_path / "bad", episodes=eps,
+                   factory=F.FakeFactory(give_up_after=2), label="quitter")
+    rc, out, _ = _run(capsys, "compare", str(tmp_path / "good"), str(tmp_path / "bad"), "--out", str(tmp_path / "cmp"))
+    assert rc == 0
+    rows = [line for line in out.splitlines() if line.startswith("| straight") or line.startswith("| quitter")]
+    assert len(rows) == 2 and "100.0 [100.0, 100.0]" in rows[0]
+    assert (tmp_path / "cmp" / "compare.md").is_file() and (tmp_path / "cmp" / "compare_sr_spl.png").is_file()
+    rc, _, err = _run(capsys, "compare", str(tmp_path / "nothing-here"))
+    assert rc == 2 and "summary.json" in err
