@@ -151,9 +151,12 @@ def object_mesh(obj: ObjectInstance, house: House) -> list[tuple[np.ndarray, np.
     rot = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # R_y(yaw), as metanav.geometry
     origin = np.array([obj.center_xz[0], obj.base_y, obj.center_xz[1]])
     out = []
-    for part in parts:
+    for k, part in enumerate(parts):
         v, f = unit_primitive(part.shape)
-        local = (v * np.array(part.size) + np.array(part.center)) * obj.dims
+        # later parts grow by a hair, so where two parts share a face plane (a blanket on a mattress,
+        # a top slab on a body) the later one wins deterministically instead of z-fighting
+        size = np.array(part.size) * obj.dims * (1.0 + 0.004 * k) + 0.0005 * k
+        local = v * size + np.array(part.center) * obj.dims
         out.append((local @ rot.T + origin, f, np.clip(colors[part.role], 0, 255)))
     return out
 

@@ -1,0 +1,169 @@
+"""The embedded environment: generated houses, ray-cast RGB-D views, true shortest-path movement.
+
+It implements :class:`metanav.envs.base.Environment` and hands the agent only what a robot gets:
+images, z-depth, the camera pose and intrinsics and — like Habitat's semantic sensor — per-pixel
+instance ids with an id → category table. The house object itself never leaves this module.
+
+One step follows the paper / 3D-Mem (DESIGN §2): ``observe`` takes ``views_per_step`` views
+``view_spacing_deg`` apart around the heading (``initial_views`` at ``initial_view_spacing_deg`` on
+the first step); ``execute`` moves at most ``max_step_m`` along the true shortest path toward the
+target (snapped onto navigable space) and then faces ``action.look_at`` or the travel direction.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from metanav.geometry import camera_to_world, yaw_towards
+from metanav.sim.goals import render_image_goal
+from metanav.sim.house import seed_from_scene_id
+from metanav.sim.world import World, world_for_config
+from metanav.types import (
+    Action,
+    ActionKind,
+    CameraIntrinsics,
+    Episode,
+    GoalType,
+    Instruction,
+    Observation,
+    Pose,
+    StepResult,
+)
+
+
+def view_offsets_deg(count: int, spacing_deg: float) -> list[float]:
+    """Yaw offsets of one step's views: forward first, then alternating left / right."""
+    if count <= 0:
+        raise ValueError(f"number of views must be positive, got {count}")
+    offsets = [0.0]
+    k = 1
+    while len(offsets) < count:
+        offsets.append(k * spacing_deg)
+        if len(offsets) < count:
+            offsets.append(-k * spacing_deg)
+        k += 1
+    return offsets
+
+
+def check_sensor(sensor) -> CameraIntrinsics:  # sensor: metanav.envs.config.SensorConfig
+    """Intrinsics of the configured camera; raises ``ValueError`` naming a bad setting."""
+    if int(sensor.width) <= 0 or int(sensor.height) <= 0:
+        raise ValueError(f"sensor image size must be positive, got {sensor.width}x{sensor.height}")
+    if not 0.0 < float(sensor.hfov_deg) < 180.0:
+        raise ValueError(f"sensor.hfov_deg must lie in (0, 180), got {sensor.hfov_deg}")
+    if not float(sensor.max_depth_m) > 0:
+        raise ValueError(f"sensor.max_depth_m must be positive, got {sensor.max_depth_m}")
+    if not float(sensor.max_step_m) > 0:
+        raise ValueError(f"sensor.max_step_m must be positive, got {sensor.max_step_m}")
+    if not -90.0 <= float(sensor.tilt_deg) <= 90.0:
+        raise ValueError(f"sensor.tilt_deg must lie in [-90, 90], got {sensor.tilt_deg}")
+    view_offsets_deg(int(sensor.views_per_step), 1.0)
+    view_offsets_deg(int(sensor.initial_views), 1.0)
+    return CameraIntrinsics.from_hfov(int(sensor.width), int(sensor.height), float(sensor.hfov_deg))
+
+
+class EmbeddedEnv:
+    """Environment over embedded houses (scene ids ``embedded/seed-<seed:05d>``)."""
+
+    def __init__(self, config) -> None:  # config: metanav.config.MetaNavConfig
+        self.config = config
+        self.sensor = config.sensor
+        self.intrinsics = check_sensor(self.sensor)
+        self._world: World | None = None
+        self._episode: Episode | None = None
+        self._position = np.zeros(3)
+        self._yaw = 0.0
+        self._step = 0
+        self.path_length_m = 0.0  # travelled since load_episode (the metrics recompute it from poses)
+
+    # ---- episode ------------------------------------------------------------------------------------
+    def load_episode(self, episode: Episode) -> None:
+        seed = seed_from_scene_id(episode.scene_id)
+        self._world = world_for_config(seed, self.config)
+        self._episode = episode
+        start = np.asarray(episode.start.position, dtype=np.float64)
+        nav = self._world.navmap
+        self._position = start.copy() if nav.is_navigable(start) else nav.snap(start)
+        self._position[1] = 0.0
+        self._yaw = float(episode.start.yaw)
+        self._step = 0
+        self.path_length_m = 0.0
+
+    def _need(self) -> tuple[World, Episode]:
+        if self._world is None or self._episode is None:
+            raise RuntimeError("EmbeddedEnv: call load_episode() first")
+        return self._world, self._episode
+
+    def instruction(self, subtask_index: int) -> Instruction:
+        world, episode = self._need()
+        if not 0 <= subtask_index < len(episode.subtasks):
+            raise IndexError(f"episode {episode.episode_id} has {len(episode.subtasks)} subtasks, asked for {subtask_index}")
+        sub = episode.subtasks[subtask_index]
+        common = {"subtask_index": subtask_index, "episode_id": str(episode.episode_id)}
+        if sub.goal_type == GoalType.OBJECT:
+            return Instruction(GoalType.OBJECT, f"Find the {sub.category}.", category=sub.category, **common)
+        if sub.goal_type == GoalType.DESCRIPTION:
+            return Instruction(GoalType.DESCRIPTION, sub.description or "", **common)
+        if sub.goal_type == GoalType.IMAGE:
+            if sub.image_goal is None:
+                raise ValueError(f"episode {episode.episode_id} subtask {subtask_index}: image goal without a camera")
+            rgb, _ = render_image_goal(world, sub.image_goal)
+            return Instruction(GoalType.IMAGE, "Find the object shown in the image.", image=rgb, **common)
+        return Instruction(GoalType.QUESTION, sub.question or "", **common)
+
+    # ---- sensing ------------------------------------------------------------------------------------
+    @property
+    def pose(self) -> Pose:
+        return Pose.from_yaw(self._position.copy(), self._yaw)
+
+    def _view(self, yaw: float, index: int) -> Observation:
+        world, _ = self._need()
+        agent = Pose.from_yaw(self._position.copy(), yaw)
+        t_wc = camera_to_world(agent.position, agent.rotation, float(self.sensor.height_m), float(self.sensor.tilt_deg))
+        rgb, depth, inst = world.renderer.render(t_wc, self.intrinsics, float(self.sensor.max_depth_m))
+        return Observation(rgb, depth, self.intrinsics, t_wc, agent, self._step, index, semantic=inst).validate()
+
+    def observe(self, first: bool = False) -> list[Observation]:
+        s = self.sensor
+        count, spacing = (s.initial_views, s.initial_view_spacing_deg) if first else (s.views_per_step, s.view_spacing_deg)
+        return [self._view(self._yaw + math.radians(off), i) for i, off in enumerate(view_offsets_deg(int(count), float(spacing)))]
+
+    # ---- acting -------------------------------------------------------------------------------------
+    def execute(self, action: Action) -> StepResult:
+        world, _ = self._need()
+        moved, blocked = 0.0, False
+        if action.kind == ActionKind.MOVE:
+            if action.target is None:
+                raise ValueError("a MOVE action needs a target")
+            start = self._position.copy()
+            new_pos, moved, blocked = world.navmap.move_toward(start, action.target, float(self.sensor.max_step_m))
+            self._position = new_pos
+            self.path_length_m += moved
+            if action.look_at is not None and np.linalg.norm(np.asarray(action.look_at)[[0, 2]] - new_pos[[0, 2]]) > 1e-6:
+                self._yaw = yaw_towards(new_pos, action.look_at)
+            elif moved > 1e-6:
+                self._yaw = self._travel_yaw(start, new_pos, action.target)
+        self._step += 1
+        return StepResult(self.observe(first=False), self.pose, float(moved), bool(blocked))
+
+    def _travel_yaw(self, start: np.ndarray, end: np.ndarray, target: np.ndarray) -> float:
+        """Face along the last leg walked (toward the target when standing on it)."""
+        d = end[[0, 2]] - start[[0, 2]]
+        if np.linalg.norm(d) < 1e-6:
+            return yaw_towards(end, target)
+        return math.atan2(-d[0], -d[1])
+
+    # ---- metrics / perception tables ----------------------------------------------------------------
+    def geodesic_distance(self, start: np.ndarray, goals: list[np.ndarray]) -> float:
+        world, _ = self._need()
+        return world.navmap.geodesic_distance(np.asarray(start, dtype=np.float64), [np.asarray(g, float) for g in goals])
+
+    def semantic_categories(self) -> dict[int, str]:
+        world, _ = self._need()
+        return world.house.categories()
+
+    def close(self) -> None:
+        self._world = None
+        self._episode = None
