@@ -113,13 +113,14 @@ def test_walk_polyline_respects_the_step_length() -> None:
 def test_instructions_never_carry_goal_positions() -> None:
     episode = load_goat(GOAT_FIXTURE / "content" / "FixtureScnA.json.gz")[0]
     obj = make_instruction(episode, 0)
-    assert (obj.goal_type, obj.text, obj.category) == (GoalType.OBJECT, "chair", "chair")
+    assert (obj.goal_type, obj.text, obj.category) == (GoalType.OBJECT, "Find the chair.", "chair")
     desc = make_instruction(episode, 1)
     assert desc.goal_type is GoalType.DESCRIPTION and desc.category is None and desc.text.startswith("bed.")
     with pytest.raises(ValueError, match="rendered goal image"):
         make_instruction(episode, 2)
     img = make_instruction(episode, 2, np.zeros((4, 4, 3), np.uint8))
-    assert img.goal_type is GoalType.IMAGE and img.category is None and img.text == "" and img.subtask_index == 2
+    assert img.goal_type is GoalType.IMAGE and img.category is None and img.subtask_index == 2
+    assert img.text == "Find the object shown in the image."  # the embedded environment's wording
     with pytest.raises(IndexError):
         make_instruction(episode, 99)
 

@@ -31,7 +31,7 @@ class FakeTensor:
     def __init__(self, data: object) -> None:
         self.data_ = np.asarray(data)
 
-    def cpu(self) -> "FakeTensor":
+    def cpu(self) -> FakeTensor:
         return self
 
     def numpy(self) -> np.ndarray:

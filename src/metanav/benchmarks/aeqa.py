@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from metanav.benchmarks.common import Fields, is_json_file, read_json
 from metanav.benchmarks.errors import DatasetFormatError

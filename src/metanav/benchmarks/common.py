@@ -71,7 +71,7 @@ class Fields:
     source: str
     episode: str | None = None
 
-    def for_episode(self, episode: Any) -> "Fields":
+    def for_episode(self, episode: Any) -> Fields:
         return Fields(self.source, None if episode is None else str(episode))
 
     def error(self, field: str, problem: str) -> DatasetFormatError:

@@ -22,14 +22,22 @@ their −z with +y up; the project's camera frame is OpenCV's (z forward, y down
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
 from metanav.envs.config import SensorConfig
 from metanav.envs.habitat_scenes import ScenePaths, resolve_scene
-from metanav.geometry import camera_to_world, quat_from_yaw, quat_normalize, quat_to_matrix, rotation_x, yaw_towards
+from metanav.geometry import (
+    camera_to_world,
+    quat_from_yaw,
+    quat_normalize,
+    quat_to_matrix,
+    rotation_x,
+    yaw_towards,
+)
 from metanav.types import (
     Action,
     ActionKind,
@@ -212,13 +220,14 @@ def make_instruction(episode: Episode, index: int, image: np.ndarray | None = No
     sub = episode.subtasks[index]
     common = {"subtask_index": index, "episode_id": str(episode.episode_id)}
     if sub.goal_type is GoalType.OBJECT:
-        return Instruction(GoalType.OBJECT, text=sub.category, category=sub.category, **common)
+        # the same wording as the embedded environment, so the agent cannot tell the worlds apart
+        return Instruction(GoalType.OBJECT, text=f"Find the {sub.category}.", category=sub.category, **common)
     if sub.goal_type is GoalType.DESCRIPTION:
         return Instruction(GoalType.DESCRIPTION, text=sub.description or "", **common)
     if sub.goal_type is GoalType.IMAGE:
         if image is None:
             raise ValueError(f"image subtask {index} of episode {episode.episode_id!r} needs its rendered goal image")
-        return Instruction(GoalType.IMAGE, text="", image=image, **common)
+        return Instruction(GoalType.IMAGE, text="Find the object shown in the image.", image=image, **common)
     return Instruction(GoalType.QUESTION, text=sub.question or "", **common)
 
 
@@ -407,36 +416,46 @@ class HabitatEnv:
             depth=clean_depth(raw["depth"], float(self.sensor.max_depth_m)),
             intrinsics=self.intrinsics,
             camera_pose=camera_pose_of(self._position, yaw, self.sensor),
-            agent_pose=self.pose,
+            agent_pose=Pose.from_yaw(self._position.copy(), yaw),  # the pose the view was taken from
             step=self._step,
             view_index=view_index,
             semantic=None if semantic is None else np.asarray(semantic).astype(np.int32),
-        )
+        ).validate()
 
     def execute(self, action: Action) -> StepResult:
+        """Move ≤ ``sensor.max_step_m`` along the navmesh path toward ``action.target``, then observe.
+
+        Like the embedded environment: every call is one step, the result carries the new views, and a
+        target that cannot be reached (off the navmesh by more than ``habitat.max_snap_distance_m``, or
+        no path) leaves the agent where it is with ``blocked=True``.
+        """
         self._require_episode()
-        if action.kind is not ActionKind.MOVE or action.target is None:
-            return StepResult([], self.pose, 0.0, blocked=False)
+        moved, blocked = 0.0, False
+        if action.kind is ActionKind.MOVE:
+            if action.target is None:
+                raise ValueError("a MOVE action needs a target")
+            moved, blocked = self._move(np.asarray(action.target, dtype=np.float64), action.look_at)
+        self._step += 1
+        return StepResult(self.observe(first=False), self.pose, float(moved), bool(blocked))
+
+    def _move(self, target: np.ndarray, look_at: np.ndarray | None) -> tuple[float, bool]:
         pathfinder = self._sim.pathfinder
-        snapped = np.asarray(pathfinder.snap_point(np.asarray(action.target, dtype=np.float32)), dtype=np.float64)
-        if not np.isfinite(snapped).all() or horizontal_distance(snapped, action.target) > float(self.hcfg.max_snap_distance_m):
-            self._step += 1
-            return StepResult([], self.pose, 0.0, blocked=True)
+        snapped = np.asarray(pathfinder.snap_point(target.astype(np.float32)), dtype=np.float64)
+        if not np.isfinite(snapped).all() or horizontal_distance(snapped, target) > float(self.hcfg.max_snap_distance_m):
+            return 0.0, True
         path = self._hs.ShortestPath()
         path.requested_start = np.asarray(self._position, dtype=np.float32)
         path.requested_end = snapped.astype(np.float32)
         if not pathfinder.find_path(path) or len(path.points) == 0:
-            self._step += 1
-            return StepResult([], self.pose, 0.0, blocked=True)
+            return 0.0, True
         new_pos, moved, direction = walk_polyline([np.asarray(p) for p in path.points], float(self.sensor.max_step_m))
-        if action.look_at is not None and horizontal_distance(action.look_at, new_pos) > 1e-6:
-            self._yaw = yaw_towards(new_pos, action.look_at)
+        if look_at is not None and horizontal_distance(look_at, new_pos) > 1e-6:
+            self._yaw = yaw_towards(new_pos, look_at)
         elif direction is not None and math.hypot(direction[0], direction[2]) > 1e-6:
-            self._yaw = math.atan2(-direction[0], -direction[2])
+            self._yaw = math.atan2(-direction[0], -direction[2])  # face along the last leg walked
         self._position = new_pos
-        self._step += 1
         self._place(self._position, self._yaw)
-        return StepResult([], self.pose, float(moved), blocked=False)
+        return moved, False
 
     @property
     def pose(self) -> Pose:

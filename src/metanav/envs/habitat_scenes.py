@@ -46,10 +46,8 @@ def normalize_scene_id(scene_id: str) -> str:
     s = scene_id.replace("\\", "/")
     while "//" in s:
         s = s.replace("//", "/")
-    if s.startswith("./"):
-        s = s[2:]
-    if s.startswith(DEFAULT_SCENE_PATH_PREFIX):
-        s = s[len(DEFAULT_SCENE_PATH_PREFIX):]
+    s = s.removeprefix("./")
+    s = s.removeprefix(DEFAULT_SCENE_PATH_PREFIX)
     return s
 
 

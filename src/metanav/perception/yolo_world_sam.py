@@ -20,8 +20,9 @@ from __future__ import annotations
 
 import importlib.util
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -208,7 +209,7 @@ class YoloWorldSamPerception:
     @classmethod
     def from_models(
         cls, config: PerceptionConfig, vocabulary: Sequence[str], detector: Any, segmenter: Any
-    ) -> "YoloWorldSamPerception":
+    ) -> YoloWorldSamPerception:
         """Wrap already-built models (objects with ultralytics' ``predict`` / ``set_classes`` API)."""
         self = cls.__new__(cls)
         cfg = _config_of(config)
