@@ -128,3 +128,35 @@ def scripted_walk() -> list[tuple[np.ndarray, float]]:
 @pytest.fixture(scope="session")
 def walk() -> list[tuple[np.ndarray, float]]:
     return scripted_walk()
+
+
+VIEW_YAWS = (0.0, np.radians(60.0), -np.radians(60.0))
+
+
+@dataclass
+class WalkResult:
+    memory: object  # SpatialMemory
+    observations: list[list[Observation]]
+    unknown: list[float]
+
+
+def run_walk(scene: BoxScene, intr: CameraIntrinsics, config=None, steps: int | None = None) -> WalkResult:
+    """Drive a SpatialMemory (with gt perception) along the scripted walk, 3 views a step."""
+    from metanav.mapping import MappingConfig, SpatialMemory
+    from metanav.perception import build_perception
+    from metanav.perception.config import PerceptionConfig
+
+    memory = SpatialMemory(config or MappingConfig())
+    perception = build_perception(PerceptionConfig(), scene.categories)
+    all_obs, unknown = [], [memory.unknown_volume_m3()]
+    for step, (pos, yaw) in enumerate(scripted_walk()[:steps]):
+        obs = [scene.observe(pos, yaw + dy, intr, step=step, view=n) for n, dy in enumerate(VIEW_YAWS)]
+        memory.update(obs, [perception.detect(o) for o in obs])
+        all_obs.append(obs)
+        unknown.append(memory.unknown_volume_m3())
+    return WalkResult(memory, all_obs, unknown)
+
+
+@pytest.fixture(scope="session")
+def walked(two_rooms, small_intrinsics) -> WalkResult:
+    return run_walk(two_rooms, small_intrinsics)

@@ -18,7 +18,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from PIL import Image
 from scipy import ndimage
 
 from metanav.mapping.config import MappingConfig
@@ -29,29 +28,30 @@ _EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def downscale(rgb: np.ndarray, longest: int) -> np.ndarray:
-    """RGB image resized so its longest side is at most ``longest`` (area filter)."""
+    """RGB image shrunk by the smallest integer stride that brings its longest side to at most
+    ``longest`` (cheap at 1280², and what a VLM prompt needs)."""
     h, w = rgb.shape[:2]
-    scale = longest / max(h, w)
-    if scale >= 1.0:
-        return rgb.copy()
-    size = (max(1, round(w * scale)), max(1, round(h * scale)))
-    return np.asarray(Image.fromarray(np.ascontiguousarray(rgb)).resize(size, Image.BOX))
+    f = max(1, -(-max(h, w) // max(int(longest), 1)))
+    return np.ascontiguousarray(rgb[::f, ::f]) if f > 1 else rgb.copy()
 
 
 def view_score(obs: Observation, point: np.ndarray) -> float:
-    """How squarely a view looks at a world point: 1 at the image centre, 0 at the border or behind."""
+    """How squarely a view looks at a world point: in (0.01, 1] when the point projects into the
+    image (1 at the centre), else at most 0.01 by how well the camera faces it (so every region gets
+    the view that at least faces it; real sightings always win)."""
     t_cam_world = np.linalg.inv(obs.camera_pose)
     pc = t_cam_world[:3, :3] @ point + t_cam_world[:3, 3]
-    if pc[2] <= 0.1:
-        return 0.0
     k = obs.intrinsics
-    u = k.fx * pc[0] / pc[2] + k.cx
-    v = k.fy * pc[1] / pc[2] + k.cy
-    du = abs(u - k.cx) / (k.width / 2.0)
-    dv = abs(v - k.cy) / (k.height / 2.0)
-    if du >= 1.0 or dv >= 1.0:
-        return 0.0
-    return float(1.0 - max(du, dv))
+    if pc[2] > 0.1:
+        du = abs(k.fx * pc[0] / pc[2]) / (k.width / 2.0)  # offset from the principal point
+        dv = abs(k.fy * pc[1] / pc[2]) / (k.height / 2.0)
+        if du < 1.0 and dv < 1.0:
+            return float(0.01 + 0.99 * (1.0 - max(du, dv)))
+    forward = obs.camera_pose[:3, 2][[0, 2]]
+    to_point = (point - obs.camera_pose[:3, 3])[[0, 2]]
+    norm = float(np.linalg.norm(forward) * np.linalg.norm(to_point))
+    cos = float(forward @ to_point) / norm if norm > 1e-9 else -1.0
+    return 0.005 * (1.0 + cos)
 
 
 @dataclass
@@ -144,11 +144,16 @@ class FrontierTracker:
     def _match(self, new: list[tuple[FrontierRegion, np.ndarray]], observations: list[Observation], step: int) -> None:
         old = self.tracked
         pairs = []
-        for a, (_, keys) in enumerate(new):
-            for b, t in enumerate(old):
-                ov = int(np.isin(keys, t.cells, assume_unique=True).sum())
-                if ov > 0:
-                    pairs.append((ov, a, b))
+        if old and new:
+            all_keys = np.concatenate([t.cells for t in old])
+            all_lab = np.concatenate([np.full(len(t.cells), b) for b, t in enumerate(old)])
+            order = np.argsort(all_keys, kind="stable")
+            sorted_keys, sorted_lab = all_keys[order], all_lab[order]
+            for a, (_, keys) in enumerate(new):
+                pos = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+                hit = sorted_keys[pos] == keys
+                counts = np.bincount(sorted_lab[pos[hit]], minlength=len(old))
+                pairs.extend((int(counts[b]), a, b) for b in np.nonzero(counts)[0])
         assigned: dict[int, int] = {}
         used_old: set[int] = set()
         for _, a, b in sorted(pairs, reverse=True):

@@ -285,7 +285,8 @@ class SemanticMap:
         )
         if np.linalg.norm(pc - obj.centroid) > reach:
             return -1.0, 0.0
-        dist, _ = obj.tree.query(prop.points, k=1, distance_upper_bound=1.5 * cfg.object_voxel_m + 1e-6)
+        probe = prop.points if len(prop.points) <= 400 else prop.points[:: len(prop.points) // 400 + 1]
+        dist, _ = obj.tree.query(probe, k=1, distance_upper_bound=1.5 * cfg.object_voxel_m + 1e-6)
         overlap = float(np.isfinite(dist).mean())
         iou = _box_iou(pmin, pmax, obj.bbox_min, obj.bbox_max, cfg.object_voxel_m)
         spatial = max(overlap, iou)

@@ -1,0 +1,103 @@
+"""The object-centric semantic map M_sem: association, separation, descriptions, pruning."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from metanav.geometry import yaw_towards
+from metanav.mapping import MappingConfig, SpatialMemory
+from metanav.mapping.semantic_map import color_name, make_proposal
+from metanav.perception import build_perception
+from metanav.perception.config import PerceptionConfig
+from metanav.types import Detection
+
+
+def _chairs(memory: SpatialMemory) -> list:
+    return memory.find_objects("chair")
+
+
+def test_one_object_from_three_views(two_rooms, small_intrinsics):
+    target = two_rooms.object_centers[1]
+    memory = SpatialMemory(MappingConfig())
+    perception = build_perception(PerceptionConfig(), two_rooms.categories)
+    for step, pos in enumerate(([3.0, 0.0, 1.0], [1.3, 0.0, 3.0], [2.8, 0.0, 2.6])):
+        pos = np.array(pos)
+        obs = [two_rooms.observe(pos, yaw_towards(pos, target), small_intrinsics, step=step)]
+        dets = [perception.detect(o) for o in obs]
+        assert any(d.category == "chair" for d in dets[0])
+        memory.update(obs, dets)
+    near = [o for o in _chairs(memory) if np.linalg.norm((o.centroid - target)[[0, 2]]) < 1.0]
+    assert len(near) == 1
+    chair = near[0]
+    assert chair.num_detections == 3
+    assert np.linalg.norm((chair.centroid - target)[[0, 2]]) < 0.25
+    np.testing.assert_allclose(chair.size, [0.5, 0.9, 0.5], atol=0.15)  # the true box
+    assert chair.best_view is not None and chair.best_view.ndim == 3
+
+
+def test_two_far_apart_chairs_stay_two(two_rooms, walked):
+    chairs = _chairs(walked.memory)
+    assert len(chairs) == 2
+    truth = [two_rooms.object_centers[1], two_rooms.object_centers[2]]
+    for c in truth:
+        d = min(np.linalg.norm((o.centroid - c)[[0, 2]]) for o in chairs)
+        assert d < 0.3
+    cats = sorted(o.category for o in walked.memory.objects() if o.num_detections >= 2)
+    assert cats.count("bed") == 1 and cats.count("table") == 1
+
+
+def test_descriptions_name_colour_size_and_neighbours(walked):
+    memory = walked.memory
+    bed = memory.find_objects("bed")[0]
+    text = memory.describe_object(bed)
+    assert text.startswith("a blue bed") and "large" in text
+    assert "near the chair" in text  # chair 2 stands 1.5 m from the bed
+    chair = min(_chairs(memory), key=lambda o: o.centroid[0])
+    assert "red chair" in chair.description
+    assert color_name((200, 30, 30)) == "red" and color_name((120, 80, 40)) == "brown"
+    assert color_name((250, 250, 250)) == "white" and color_name((10, 10, 10)) == "black"
+
+
+def test_frontier_context_lists_nearby_objects(walked):
+    memory = walked.memory
+    for f in memory.frontiers():
+        ctx = memory.frontier_context(f, radius_m=2.0)
+        dists = [np.linalg.norm((o.centroid - f.centroid)[[0, 2]]) for o in ctx]
+        assert dists == sorted(dists)
+        for o in ctx:
+            lo, hi = f.extent_min[[0, 2]] - 2.0, f.extent_max[[0, 2]] + 2.0
+            assert np.all(o.centroid[[0, 2]] >= lo - 1e-6) and np.all(o.centroid[[0, 2]] <= hi + 1e-6)
+    big = memory.frontier_context(memory.frontiers()[0], radius_m=100.0)
+    assert len(big) == len(memory.objects())
+
+
+def test_spurious_one_off_detection_is_pruned(two_rooms, small_intrinsics):
+    """A "vase" reported once on the far wall, then looked at twice without a detection, is removed;
+    the chair seen once and then out of view is kept."""
+    memory = SpatialMemory(MappingConfig())
+    perception = build_perception(PerceptionConfig(), two_rooms.categories)
+    pos = np.array([2.5, 0.0, 2.0])
+    yaw = yaw_towards(pos, np.array([2.5, 0.0, 4.0]))  # facing the z = 4 wall
+    for step in range(3):
+        obs = two_rooms.observe(pos, yaw, small_intrinsics, step=step)
+        dets = perception.detect(obs)
+        if step == 0:
+            mask = np.zeros(obs.depth.shape, dtype=bool)
+            mask[30:50, 54:74] = True  # a patch of bare wall
+            dets.append(Detection("vase", 0.6, mask))
+        memory.update([obs], [dets])
+        cats = [o.category for o in memory.objects()]
+        if step == 0:
+            assert "vase" in cats
+    assert "vase" not in [o.category for o in memory.objects()]
+    assert "table" in [o.category for o in memory.objects()]  # seen each time: kept
+
+
+def test_masks_on_invalid_depth_give_no_object(two_rooms, small_intrinsics):
+    obs = two_rooms.observe(np.array([3.0, 0.0, 1.0]), yaw_towards([3, 0, 1], two_rooms.object_centers[1]), small_intrinsics)
+    det = next(d for d in build_perception(PerceptionConfig(), two_rooms.categories).detect(obs) if d.category == "chair")
+    obs.depth[det.mask] = np.nan
+    assert make_proposal(det, obs, MappingConfig()) is None
+    memory = SpatialMemory(MappingConfig())
+    memory.update([obs], [[det]])
+    assert memory.objects() == []
