@@ -11,15 +11,15 @@ from dataclasses import dataclass
 
 @dataclass
 class SimConfig:
-    # Number of typed rooms besides the hallways (issue 2: 4–12). With rooms of 3–5.5 m this gives
+    # Number of typed rooms besides the hallways (issue 2: 4–12). With rooms of 3.2–6 m this gives
     # houses of roughly 80–300 m² (DESIGN §6), so most goals are out of sight from the start.
     min_rooms: int = 4
     max_rooms: int = 12
     wall_thickness_m: float = 0.15  # interior walls of real houses are 10–15 cm
     wall_height_m: float = 2.6  # a common ceiling height; the 1.5 m camera tilted −30° sees floor and walls
     door_height_m: float = 2.05  # door openings leave a lintel, so doors read as doors in depth
-    room_size_min_m: float = 3.0  # main rooms' side lengths (uniform in [min, max])
-    room_size_max_m: float = 5.5
+    room_size_min_m: float = 3.2  # main rooms' side lengths (uniform in [min, max])
+    room_size_max_m: float = 6.0
     side_room_size_min_m: float = 1.7  # closets / en-suite bathrooms reached only through another room
     side_room_size_max_m: float = 2.8
     side_room_fraction: float = 0.25  # share of rooms that are side rooms: dead ends, contents only visible inside
@@ -31,7 +31,7 @@ class SimConfig:
     narrow_door_prob: float = 0.2
     loop_door_prob: float = 0.35  # extra door between adjacent rooms: loops, not only a tree
     corridor_door_skip_prob: float = 0.15  # a room entered only through its neighbour (when still connected)
-    prior_violation_prob: float = 0.12  # per room, one object outside its usual room: priors usually hold
+    prior_violation_prob: float = 0.15  # per room, one object outside its usual room: priors usually hold
     navmap_resolution_m: float = 0.05  # grid cell of the navigable map: 5 cm keeps narrow doors open
     # Episodes (metanav.sim.episodes)
     episodes_per_house: int = 5  # GOAT-Bench has 10 per scene; 5 spreads a small run over more houses

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -105,8 +106,13 @@ class Box:
     lo: np.ndarray
     hi: np.ndarray
 
+    @cached_property
+    def _floats(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in self.lo) + tuple(float(v) for v in self.hi)
+
     def overlaps(self, other: "Box", margin: float = 0.0) -> bool:
-        return bool(np.all(self.lo < other.hi + margin) and np.all(other.lo < self.hi + margin))
+        a, b = self._floats, other._floats  # plain floats: this runs ~10^4 times per house
+        return all(a[i] < b[i + 3] + margin and b[i] < a[i + 3] + margin for i in range(3))
 
 
 @dataclass
@@ -125,7 +131,7 @@ class ObjectInstance:
     placement: str
     parent: int | None = None  # instance this stands on or belongs to (support, table of a chair)
 
-    @property
+    @cached_property
     def aabb(self) -> Box:
         w, h, d = self.dims
         quarter = abs(math.sin(self.yaw)) > 0.5
@@ -133,7 +139,7 @@ class ObjectInstance:
         x, z = self.center_xz
         return Box(np.array([x - ex / 2, self.base_y, z - ez / 2]), np.array([x + ex / 2, self.base_y + h, z + ez / 2]))
 
-    @property
+    @cached_property
     def position(self) -> np.ndarray:
         """3D centre of the bounding box (GOAT-Bench's goal ``position``)."""
         b = self.aabb
@@ -680,8 +686,12 @@ def _furnish(rng: np.random.Generator, cfg: SimConfig, vocab: Vocabulary, rooms:
             for _ in range(int(rng.integers(prior[1], prior[2] + 1))):
                 _place(placer, spec, room)
         if rng.random() < cfg.prior_violation_prob:  # a fridge in the office: priors only usually hold
-            odd = [s for s in specs if room.room_type not in s.rooms and s.placement in ("wall", "surface") and s.size[0] < 1.3]
-            _place(placer, odd[int(rng.integers(len(odd)))], room)
+            odd = [s for s in specs if s.rooms and room.room_type not in s.rooms and s.placement in ("wall", "surface") and s.size[0] < 1.3]
+            for _ in range(6):  # a few draws: surface objects need a support in this room
+                before = len(placer.objects)
+                _place(placer, odd[int(rng.integers(len(odd)))], room)
+                if len(placer.objects) > before:
+                    break
     return placer.objects
 
 

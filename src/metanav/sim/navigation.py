@@ -55,7 +55,9 @@ class NavMap:
         self.shape = (int(np.ceil((hi[1] - lo[1]) / self.resolution)), int(np.ceil((hi[0] - lo[0]) / self.resolution)))
         mesh = mesh if mesh is not None else build_scene_mesh(house)
         self.free = self._free_cells(mesh)
-        clearance = ndimage.distance_transform_edt(self.free) * self.resolution
+        # distance from a free cell's centre to the nearest blocked cell's centre, less half a cell:
+        # the obstacle surface may lie anywhere in that blocked cell
+        clearance = (ndimage.distance_transform_edt(self.free) - 0.5) * self.resolution
         navigable = clearance > self.agent_radius
         labels, count = ndimage.label(navigable, structure=np.ones((3, 3)))
         if count == 0:
@@ -78,12 +80,17 @@ class NavMap:
         obstacles = np.nonzero((mesh.kind == KIND_WALL) | (mesh.kind == KIND_OBJECT))[0]
         scene = make_raycasting_scene(mesh.select(obstacles))
         gx, gz = self._cell_centers()
-        rays = np.zeros(gx.shape + (6,), dtype=np.float32)
         start_y = -0.05
-        rays[..., 0], rays[..., 1], rays[..., 2] = gx, start_y, gz
-        rays[..., 4] = 1.0
-        t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
-        blocked = (start_y + t_hit) < self.agent_height  # inf (no hit) compares False
+        blocked = np.zeros(gx.shape, dtype=bool)
+        # the centre and four points near the corners of each cell: a cell is blocked when anything
+        # stands over any part of it (a centre-only test misses wall faces lying on cell centres)
+        h = 0.49 * self.resolution
+        for dx, dz in ((0.0, 0.0), (-h, -h), (-h, h), (h, -h), (h, h)):
+            rays = np.zeros(gx.shape + (6,), dtype=np.float32)
+            rays[..., 0], rays[..., 1], rays[..., 2] = gx + dx, start_y, gz + dz
+            rays[..., 4] = 1.0
+            t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
+            blocked |= (start_y + t_hit) < self.agent_height  # inf (no hit) compares False
         inside = np.zeros(self.shape, dtype=bool)
         for room in self.house.rooms:
             inside |= (gx >= room.x0) & (gx <= room.x1) & (gz >= room.z0) & (gz <= room.z1)
@@ -190,12 +197,22 @@ class NavMap:
         return path
 
     def segment_clear(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """True when every sample along the floor segment a→b (spacing ≤ res/3) is navigable."""
-        a2, b2 = np.asarray(a, float)[[0, 2]], np.asarray(b, float)[[0, 2]]
-        n = max(2, int(np.ceil(np.linalg.norm(b2 - a2) / (self.resolution / 3))) + 1)
-        pts = a2[None, :] + np.linspace(0.0, 1.0, n)[:, None] * (b2 - a2)[None, :]
-        cols = np.floor((pts[:, 0] - self.origin[0]) / self.resolution).astype(int)
-        rows = np.floor((pts[:, 1] - self.origin[1]) / self.resolution).astype(int)
+        """True when every grid cell the floor segment a→b passes through is navigable (exact
+        traversal: the parameters where the segment crosses grid lines split it into cell pieces)."""
+        ga = (np.asarray(a, float)[[0, 2]] - self.origin) / self.resolution
+        gb = (np.asarray(b, float)[[0, 2]] - self.origin) / self.resolution
+        d = gb - ga
+        ts = [np.array([0.0, 1.0])]
+        for axis in (0, 1):
+            if abs(d[axis]) > 1e-12:
+                lo, hi = sorted((ga[axis], gb[axis]))
+                lines = np.arange(np.ceil(lo), np.floor(hi) + 1)
+                ts.append((lines - ga[axis]) / d[axis])
+        t = np.unique(np.clip(np.concatenate(ts), 0.0, 1.0))
+        mids = (t[:-1] + t[1:]) / 2 if len(t) > 1 else t
+        pts = ga[None, :] + mids[:, None] * d[None, :]
+        cols = np.floor(pts[:, 0]).astype(int)
+        rows = np.floor(pts[:, 1]).astype(int)
         inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
         if not inside.all():
             return False
