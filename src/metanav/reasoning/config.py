@@ -42,8 +42,8 @@ class ReasoningConfig:
     size_bonus: float = 0.1  # added for the largest opening of the request (a larger opening hides more)
     context_slope: float = 1.6  # score change per unit of goal↔nearby-object similarity above/below the
     #   neutral 0.38 (MiniLM): a synonym (0.86) saturates to 1, a fridge for "bed" (~0.2) drops to ~0
-    target_threshold: float = 0.75  # goal↔category cosine to call an object goal localized (MiniLM:
-    #   couch~sofa 0.86 passes, couch~armchair 0.62 does not)
+    target_threshold: float = 0.7  # goal↔category cosine to call an object goal localized (MiniLM:
+    #   couch~sofa 0.86, fridge~refrigerator 0.96 pass; couch~armchair 0.62, cupboard~shelf 0.66 do not)
     target_threshold_instance: float = 0.62  # goal text↔instance text (+colour/neighbour terms) for
     #   description and image goals, whose texts share less wording
     reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region

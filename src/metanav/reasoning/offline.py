@@ -60,6 +60,7 @@ from metanav.types import GoalType, MapObject, Reflection
 SIM_NEUTRAL = 0.38  # typical similarity of the goal to an unrelated household object: no evidence either way
 SIM_FLOOR = 0.35
 SIM_CEIL = 0.85
+JUDGE_SIM_FLOOR = 0.45  # judge: content-word similarity below this counts as unrelated (kitchen~bedroom ≈ 0.5)
 NEIGHBOUR_RADIUS_M = 2.0  # objects this close to an object are its "neighbours" in descriptions
 COLOR_WORDS = (
     "white black grey gray brown beige red blue green yellow orange pink purple teal cream silver navy "
@@ -80,7 +81,8 @@ class Embedder:
     _shared: "Embedder | None" = None
     _shared_lock = threading.Lock()
 
-    def __init__(self) -> None:
+    def __init__(self, threads: int = 1) -> None:
+        self.threads = int(threads)
         self._model: Any = None
         self._cache: dict[str, np.ndarray] = {}
         self._lock = threading.Lock()
@@ -105,13 +107,27 @@ class Embedder:
             self.load_ms = (time.perf_counter() - t0) * 1000.0
         return self._model
 
+    def _encode(self, texts: list[str]) -> np.ndarray:
+        """The model call, on ``threads`` torch threads (restored after): short texts encode ~6x faster
+        on one thread than on two when the cores are shared (measured: 49 ms vs 312 ms per text)."""
+        import torch
+
+        model = self._load()
+        saved = torch.get_num_threads()
+        if self.threads > 0:
+            torch.set_num_threads(self.threads)
+        try:
+            return model.encode(texts, normalize_embeddings=True, batch_size=64, show_progress_bar=False)
+        finally:
+            torch.set_num_threads(saved)
+
     def embed(self, texts: list[str]) -> np.ndarray:
         """(len(texts), 384) unit vectors; only texts not seen before reach the model."""
         keys = [t.strip().lower() for t in texts]
         with self._lock:
             missing = list(dict.fromkeys(k for k in keys if k not in self._cache))
             if missing:
-                vecs = self._load().encode(missing, normalize_embeddings=True, batch_size=64, show_progress_bar=False)
+                vecs = self._encode(missing)
                 for k, v in zip(missing, np.asarray(vecs, dtype=np.float32)):
                     self._cache[k] = v
             if not keys:
@@ -478,8 +494,11 @@ class OfflineBackend:
             diff = abs(rn[0] - cn[0])
             return (5 if diff == 0 else 2 if diff == 1 else 1), f"count off by {diff:g}"
         f1 = _token_f1(ref, cand)
-        sim = float(self.embedder.similarity(ref, [cand])[0])
-        value = max(f1, float(calibrate(sim)))
+        # compare content words only: "in the kitchen" vs "in the bedroom" share nothing that matters
+        ref_c = " ".join(w for w in ref.split() if w not in _STOP) or ref
+        cand_c = " ".join(w for w in cand.split() if w not in _STOP) or cand
+        sim = float(self.embedder.similarity(ref_c, [cand_c])[0])
+        value = max(f1, float(np.clip((sim - JUDGE_SIM_FLOOR) / (1.0 - JUDGE_SIM_FLOOR), 0.0, 1.0)))
         mark = 5 if value >= 0.9 else 4 if value >= 0.7 else 3 if value >= 0.5 else 2 if value >= 0.3 else 1
         return mark, f"token F1 {f1:.2f}, embedding similarity {sim:.2f}"
 

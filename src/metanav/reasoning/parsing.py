@@ -324,6 +324,8 @@ def _parse_frontier_scores(text: Any, ids: list[int]) -> Parsed[ScoresValue]:
             continue
         if score is None:
             continue
+        if not isinstance(val, (int, float)):
+            status, notes = "repaired", notes + ["a score given as text"]
         scores[fid] = score
         if isinstance(why, str) and why.strip():
             reasons[fid] = why.strip()[:500]

@@ -16,6 +16,7 @@ The result carries both the text (for prompts) and the structure (``avoid_region
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 
 import numpy as np
@@ -130,5 +131,9 @@ def rule_summary(req: SummaryRequest) -> str:
         )
     if len(lines) > MAX_SUMMARY_LINES:
         merged = lines[: len(lines) - MAX_SUMMARY_LINES + 1]
-        lines = [f"Earlier: {len(merged)} segments explored (details compressed)."] + lines[len(merged) :]
+        count = 0
+        for line in merged:
+            m = re.match(r"Earlier: (\d+) segments", line)
+            count += int(m.group(1)) if m else 1
+        lines = [f"Earlier: {count} segments explored (details compressed)."] + lines[len(merged) :]
     return "\n".join(lines)

@@ -1,0 +1,179 @@
+"""A local chat-completions server (127.0.0.1, http.server in a thread) with injectable faults.
+
+The server speaks the OpenAI wire format well enough for the real ``openai`` client: POST
+``/v1/chat/completions`` → a ``chat.completion`` JSON. Each request pops the next scripted action
+(``ok``, ``status``, ``slow``, ``drop``, ``garbage``); with the script empty, ``responder(body)``
+answers. Every request body is recorded (decoded JSON) so tests can inspect messages and images.
+"""
+
+from __future__ import annotations
+
+import http.server
+import json
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+import pytest
+
+from metanav.types import FrontierRegion, GoalType, Instruction, MapObject
+
+
+def completion(content: str, prompt_tokens: int = 11, completion_tokens: int = 7) -> dict[str, Any]:
+    return {
+        "id": "chatcmpl-test",
+        "object": "chat.completion",
+        "created": 0,
+        "model": "test-model",
+        "choices": [{"index": 0, "message": {"role": "assistant", "content": content}, "finish_reason": "stop"}],
+        "usage": {"prompt_tokens": prompt_tokens, "completion_tokens": completion_tokens, "total_tokens": prompt_tokens + completion_tokens},
+    }
+
+
+@dataclass
+class FakeServer:
+    port: int = 0
+    script: deque = field(default_factory=deque)
+    requests: list[dict[str, Any]] = field(default_factory=list)
+    headers: list[dict[str, str]] = field(default_factory=list)
+    responder: Callable[[dict[str, Any]], str] | None = None
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @property
+    def base_url(self) -> str:
+        return f"http://127.0.0.1:{self.port}/v1"
+
+    def push(self, *actions: tuple) -> None:
+        self.script.extend(actions)
+
+    @property
+    def count(self) -> int:
+        return len(self.requests)
+
+
+def _handler(server: FakeServer) -> type:
+    class Handler(http.server.BaseHTTPRequestHandler):
+        protocol_version = "HTTP/1.1"
+
+        def log_message(self, *args: Any) -> None:  # keep test output clean
+            pass
+
+        def _send(self, code: int, body: bytes, ctype: str = "application/json", extra: dict | None = None) -> None:
+            self.send_response(code)
+            self.send_header("content-type", ctype)
+            self.send_header("content-length", str(len(body)))
+            for k, v in (extra or {}).items():
+                self.send_header(k, v)
+            self.end_headers()
+            self.wfile.write(body)
+
+        def do_POST(self) -> None:
+            length = int(self.headers.get("content-length", 0))
+            body = json.loads(self.rfile.read(length) or b"{}")
+            with server.lock:
+                server.requests.append(body)
+                server.headers.append({k.lower(): v for k, v in self.headers.items()})
+                action = server.script.popleft() if server.script else ("auto",)
+            try:
+                self._act(action, body)
+            except (BrokenPipeError, ConnectionResetError):
+                pass  # the client gave up (timeout test): nothing to do
+
+        def _act(self, action: tuple, body: dict[str, Any]) -> None:
+            kind = action[0]
+            if kind == "auto":
+                text = server.responder(body) if server.responder else "{}"
+                self._send(200, json.dumps(completion(text)).encode())
+            elif kind == "ok":
+                self._send(200, json.dumps(completion(action[1])).encode())
+            elif kind == "status":
+                code, headers = action[1], (action[2] if len(action) > 2 else {})
+                err = {"error": {"message": f"injected {code}", "type": "test", "code": code}}
+                self._send(code, json.dumps(err).encode(), extra=headers)
+            elif kind == "slow":
+                time.sleep(action[1])
+                self._send(200, json.dumps(completion(action[2] if len(action) > 2 else "{}")).encode())
+            elif kind == "drop":
+                self.close_connection = True
+                self.connection.shutdown(2)
+            elif kind == "garbage":
+                self._send(200, b"<html>definitely not json", ctype="application/json")
+            elif kind == "empty_choices":
+                self._send(200, json.dumps({**completion(""), "choices": []}).encode())
+            else:
+                raise ValueError(f"unknown scripted action {kind!r}")
+
+    return Handler
+
+
+@pytest.fixture
+def fake_server():
+    state = FakeServer()
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), _handler(state))
+    httpd.daemon_threads = True
+    state.port = httpd.server_address[1]
+    thread = threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
+    thread.start()
+    try:
+        yield state
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+        thread.join(timeout=5)
+
+
+# ---------------------------------------------------------------------------- small real inputs
+
+
+def make_object(oid: int, category: str, x: float, z: float, color: tuple[int, int, int] = (0, 0, 0), description: str = "") -> MapObject:
+    c = np.array([x, 0.5, z])
+    return MapObject(oid, category, 0.9, c, c - 0.4, c + 0.4, num_detections=3, mean_color=color, description=description)
+
+
+def make_frontier(fid: int, x: float, z: float, voxels: int = 60, view: np.ndarray | None = None) -> FrontierRegion:
+    c = np.array([x, 0.0, z])
+    half = np.array([0.5, 0.0, 0.5])
+    return FrontierRegion(fid, c, c - half, c + half, voxels, c.copy(), view=view)
+
+
+def object_goal(category: str) -> Instruction:
+    return Instruction(GoalType.OBJECT, category, category=category)
+
+
+def living_scene() -> tuple[list[MapObject], list[FrontierRegion]]:
+    """Four rooms' worth of mapped objects, one frontier beside each group, one frontier in the open."""
+    objects = [
+        make_object(1, "sofa", 5.0, 5.0, (40, 70, 200)),
+        make_object(2, "tv", 5.6, 6.0),
+        make_object(3, "toilet", -5.0, 5.0),
+        make_object(4, "sink", -5.5, 5.6),
+        make_object(5, "bed", 0.0, -6.0),
+        make_object(6, "nightstand", 0.6, -6.6),
+        make_object(7, "refrigerator", -8.0, -3.0),
+        make_object(8, "kitchen counter", -8.6, -3.6),
+    ]
+    frontiers = [
+        make_frontier(1, 5.0, 4.0),
+        make_frontier(2, -5.0, 4.0),
+        make_frontier(3, 0.0, -5.0),
+        make_frontier(4, 10.0, 10.0),
+        make_frontier(5, -8.0, -2.4),
+    ]
+    return objects, frontiers
+
+
+@pytest.fixture
+def kit():
+    """The helpers above, for test modules (importlib mode cannot import conftest by name)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(
+        make_object=make_object,
+        make_frontier=make_frontier,
+        object_goal=object_goal,
+        living_scene=living_scene,
+        completion=completion,
+    )
