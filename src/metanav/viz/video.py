@@ -100,10 +100,11 @@ class EpisodeRecorder:
             canvas = _blend_grid(canvas, occupancy_rgba(fr["occupancy"], True), fr["origin"], fr["res"], bounds)
         img = Image.fromarray(canvas)
         draw = ImageDraw.Draw(img)
-        for g in self.goals:
+        for j, g in enumerate(self.goals):  # the current subtask's goal red, the others pale
+            colour = (214, 39, 40) if j == fr["subtask"] else (240, 180, 180)
             for p in g:
                 cx, cy = px(p[0], p[2])
-                draw.ellipse([cx - 3, cy - 3, cx + 3, cy + 3], fill=(214, 39, 40))
+                draw.ellipse([cx - 3, cy - 3, cx + 3, cy + 3], fill=colour)
         for x, z in fr["frontiers"]:
             cx, cy = px(x, z)
             draw.line([cx - 4, cy, cx + 4, cy], fill=(255, 127, 14), width=2)
