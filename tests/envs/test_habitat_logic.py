@@ -187,3 +187,31 @@ def test_missing_habitat_sim_gives_the_install_command() -> None:
         HabitatEnv(load_config("paper"))
     assert "conda install habitat-sim" in str(info.value) and "-c aihabitat" in str(info.value)
     assert str(info.value) == HABITAT_INSTALL_HINT
+
+
+def test_scene_resolution_layouts(tmp_path: Path) -> None:
+    from metanav.envs.habitat_scenes import normalize_scene_id, resolve_scene
+
+    hm3d = tmp_path / "data" / "scene_datasets" / "hm3d"
+    scene = hm3d / "val" / "00843-DYehNKdT76V"
+    scene.mkdir(parents=True)
+    for name in ("DYehNKdT76V.basis.glb", "DYehNKdT76V.basis.navmesh"):
+        (scene / name).write_bytes(b"")
+    goat_id = "hm3d/val//00843-DYehNKdT76V/DYehNKdT76V.basis.glb"  # GOAT-Bench's spelling
+    assert normalize_scene_id("./data/scene_datasets/" + goat_id) == "hm3d/val/00843-DYehNKdT76V/DYehNKdT76V.basis.glb"
+    for root in (tmp_path / "data" / "scene_datasets", hm3d):  # either folder works
+        paths = resolve_scene(goat_id, root)
+        assert paths.glb == scene / "DYehNKdT76V.basis.glb" and paths.navmesh is not None
+        assert not paths.has_semantics and paths.dataset_config is None
+    # the downloader's per-split annotated config, and the semantic files
+    (hm3d / "val" / "hm3d_annotated_val_basis.scene_dataset_config.json").write_text("{}")
+    (hm3d / "hm3d_basis.scene_dataset_config.json").write_text("{}")
+    for name in ("DYehNKdT76V.semantic.glb", "DYehNKdT76V.semantic.txt"):
+        (scene / name).write_bytes(b"")
+    paths = resolve_scene(goat_id, hm3d)
+    assert paths.dataset_config == hm3d / "val" / "hm3d_annotated_val_basis.scene_dataset_config.json"
+    assert paths.has_semantics
+    with pytest.raises(FileNotFoundError, match="looked for"):
+        resolve_scene("hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb", hm3d)
+    with pytest.raises(FileNotFoundError, match="habitat.scenes_dir"):
+        resolve_scene(goat_id, "")

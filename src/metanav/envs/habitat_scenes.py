@@ -7,9 +7,11 @@ from 3D-Mem's folder names. Users point ``habitat.scenes_dir`` at either ``data/
 holds ``hm3d/``) or the ``hm3d`` folder itself (which holds ``train/`` and ``val/``); both work.
 
 Beside each ``X.basis.glb`` HM3D ships ``X.basis.navmesh`` (the navigation mesh) and, for the annotated
-scenes, ``X.semantic.glb`` + ``X.semantic.txt`` (instance ids and categories). The scene dataset
-config ``hm3d_annotated_basis.scene_dataset_config.json`` at the top of ``hm3d/`` ties them together;
-without it habitat-sim loads the mesh but no semantics.
+scenes, ``X.semantic.glb`` + ``X.semantic.txt`` (instance ids and categories). A scene dataset
+config (``hm3d_annotated_basis.scene_dataset_config.json`` at the top of ``hm3d/``, or the
+downloader's per-split ``hm3d/val/hm3d_annotated_val_basis.scene_dataset_config.json``) ties them
+together; without one habitat-sim loads the mesh but no semantics. The nearest one above the scene
+is used unless ``habitat.scene_dataset_config`` names one.
 """
 
 from __future__ import annotations
@@ -19,9 +21,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 DEFAULT_SCENE_PATH_PREFIX = "data/scene_datasets/"  # habitat-lab strips this from scene ids too
-DATASET_CONFIG_NAMES = (
+# Scene dataset configs, most useful first: the annotated ones make habitat-sim load semantics. The
+# downloader names them per split too (``hm3d/val/hm3d_annotated_val_basis.scene_dataset_config.json``).
+DATASET_CONFIG_PATTERNS = (
     "hm3d_annotated_basis.scene_dataset_config.json",
+    "hm3d_annotated_*basis.scene_dataset_config.json",
     "hm3d_basis.scene_dataset_config.json",
+    "hm3d_*basis.scene_dataset_config.json",
 )
 
 
@@ -82,9 +88,10 @@ def _dataset_config(glb: Path, root: Path) -> Path | None:
     stop = root.resolve().parent
     folder = glb.resolve().parent
     while True:
-        for name in DATASET_CONFIG_NAMES:
-            if (folder / name).is_file():
-                return folder / name
+        for pattern in DATASET_CONFIG_PATTERNS:
+            found = sorted(p for p in folder.glob(pattern) if p.is_file())
+            if found:
+                return found[0]
         if folder == stop or folder.parent == folder:
             return None
         folder = folder.parent
