@@ -222,3 +222,12 @@ def test_parse_does_not_mutate_input() -> None:
     before = copy.deepcopy(raw)
     parse_goat_content(raw, "x")
     assert raw == before
+
+
+def test_split_file_beside_content_stands_for_the_content(tmp_path: Path) -> None:
+    import shutil
+
+    split = tmp_path / "val_tiny"
+    shutil.copytree(FIXTURES, split)
+    (split / "val_tiny.json").write_text(json.dumps({"episodes": []}))
+    assert len(load_goat(split / "val_tiny.json")) == 3

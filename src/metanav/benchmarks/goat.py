@@ -229,9 +229,15 @@ def parse_goat_content(data: dict, source: str) -> list[Episode]:
 
 
 def goat_files(path: str | os.PathLike[str]) -> list[Path]:
-    """The content files a path names: a file, a ``content/`` folder, or a split folder holding one."""
+    """The content files a path names: a content file, a ``content/`` folder, a split folder holding one,
+    or the split file ``{split}/{split}.json.gz`` beside ``content/`` (it lists no episodes itself)."""
     p = Path(path)
     if is_json_file(p):
+        content = p.parent / "content"
+        if p.parent.name != "content" and content.is_dir():
+            data = read_json(p)  # the split file ({split}/{split}.json.gz) lists no episodes itself
+            if isinstance(data, dict) and not data.get("episodes"):
+                return json_files_in(content)
         return [p]
     if not p.exists():
         raise FileNotFoundError(f"GOAT-Bench path not found: {p}")
