@@ -52,8 +52,10 @@ from metanav.types import (
 
 # Latency keys of the map's own per-update timings that the report keeps (paper Table 6, Design 1).
 _MAP_TIMINGS = ("projection", "fusion", "frontiers", "semantic", "navmap")
-_BLOCKED_MOVE_M = 0.05  # a commanded move that advanced less than this was blocked
 _BLOCKED_LIMIT = 2  # consecutive blocked moves before the waypoint counts as unreachable
+# A path must end this close to the waypoint: approach points are navigable cells, paths snap to cell
+# centres (0.1 m), so 0.5 m only rejects paths that stop short at a wall.
+_PATH_TOLERANCE_M = 0.5
 
 
 @dataclass
@@ -77,6 +79,54 @@ def _distance_to_box(position: np.ndarray, obj: MapObject) -> float:
     lo = np.minimum(obj.bbox_min, obj.bbox_max)[[0, 2]]
     hi = np.maximum(obj.bbox_min, obj.bbox_max)[[0, 2]]
     return float(np.linalg.norm(p - np.clip(p, lo, hi)))
+
+
+def line_of_sight(navmap: Any, position: np.ndarray, obj: MapObject, margin_m: float = 0.15) -> bool:
+    """No obstacle cell of the agent's 2D map between ``position`` and the object's box.
+
+    Cells inside the object's own box (plus ``margin_m``) do not count. The 2D obstacle map holds
+    everything up to the agent's height, so this is conservative (a sofa in between blocks it even
+    though a camera at 1.5 m would look over it): a point that passes sees the object.
+    """
+    obstacle = getattr(navmap, "obstacle", None)
+    if obstacle is None:
+        return True
+    p = np.asarray(position, dtype=np.float64)[[0, 2]]
+    lo = np.minimum(obj.bbox_min, obj.bbox_max)[[0, 2]]
+    hi = np.maximum(obj.bbox_min, obj.bbox_max)[[0, 2]]
+    q = np.clip(p, lo, hi)
+    res = float(navmap.resolution_m)
+    n = max(2, int(np.linalg.norm(q - p) / (0.5 * res)) + 1)
+    pts = p[None, :] + (q - p)[None, :] * np.linspace(0.0, 1.0, n)[:, None]
+    inside = np.all((pts >= lo - margin_m) & (pts <= hi + margin_m), axis=1)
+    pts = pts[~inside]
+    if not len(pts):
+        return True
+    i = np.floor((pts[:, 0] - navmap.origin_xz[0]) / res).astype(int)
+    k = np.floor((pts[:, 1] - navmap.origin_xz[1]) / res).astype(int)
+    ok = (i >= 0) & (i < obstacle.shape[0]) & (k >= 0) & (k < obstacle.shape[1])
+    return not bool(np.asarray(obstacle)[i[ok], k[ok]].any())
+
+
+def _unexplored(navmap: Any, point: np.ndarray) -> bool:
+    """The point's floor cell is outside the explored map and not next to a known obstacle."""
+    explored = getattr(navmap, "explored", None)
+    inflated = getattr(navmap, "inflated", None)
+    if explored is None:
+        return False
+    i, k = navmap.world_to_cell(point)
+    if not (0 <= i < explored.shape[0] and 0 <= k < explored.shape[1]):
+        return True
+    return not bool(explored[i, k]) and not (inflated is not None and bool(inflated[i, k]))
+
+
+def path_reaches(path: Sequence[np.ndarray] | None, goal: np.ndarray, tolerance_m: float) -> bool:
+    """True when a planned path ends within ``tolerance_m`` (floor) of ``goal``.
+
+    The agent's navmap returns a path to the reachable cell nearest an unreachable goal, so "is there
+    a path" means "does it end where we wanted to go".
+    """
+    return bool(path) and _floor_distance(np.asarray(path[-1]), goal) <= tolerance_m  # type: ignore[index]
 
 
 def walk_along(path: Sequence[np.ndarray], max_distance: float) -> np.ndarray:
@@ -273,7 +323,7 @@ class MetaNavAgent:
             return []
         h, w = image.shape[:2]
         hfov = float(getattr(self.config.sensor, "hfov_deg", 90.0))
-        semantic = getattr(instruction, "semantic", None)
+        semantic = instruction.image_semantic
         obs = Observation(
             rgb=image.astype(np.uint8, copy=False),
             depth=np.zeros((h, w), dtype=np.float32),
@@ -282,7 +332,11 @@ class MetaNavAgent:
             agent_pose=Pose.from_yaw(np.zeros(3), 0.0),
             semantic=None if semantic is None else np.asarray(semantic),
         )
-        detections = self.perception.detect(obs)
+        try:
+            detections = self.perception.detect(obs)
+        except ValueError as exc:  # e.g. gt perception and an environment without a semantic sensor
+            self._failures.append(f"perception could not read the goal image ({exc}): scoring without it")
+            return []
         ranked = sorted(detections, key=lambda d: -float(d.mask.sum()) * float(d.confidence))
         return list(dict.fromkeys(d.category for d in ranked))
 
@@ -350,8 +404,9 @@ class MetaNavAgent:
             self._checked_signature = None
             return None
         distance = _distance_to_box(position, obj)
-        if distance <= float(self.config.agent.stop_radius_m):
-            return self._finish(position, f"within {distance:.2f} m of {obj.category} {obj.object_id}")
+        navmap = self.map.navmap
+        if distance <= float(self.config.agent.stop_radius_m) and line_of_sight(navmap, position, obj):
+            return self._finish(position, f"within {distance:.2f} m of {obj.category} {obj.object_id}, in view")
         if distance < goal.best_distance - 0.1:
             goal.best_distance, goal.stalled_steps = distance, 0
         else:
@@ -360,10 +415,13 @@ class MetaNavAgent:
         if path is None or approach is None:
             return self._give_up_goal(position, obj, distance, "no path to it on the agent's map")
         if _floor_distance(position, approach) <= 0.25:
-            return self._finish(position, f"as close to {obj.category} {obj.object_id} as the map allows ({distance:.2f} m)")
+            if distance <= 1.5 * float(self.config.agent.stop_radius_m) or goal.stalled_steps > 1:
+                return self._finish(
+                    position, f"at the best approach point of {obj.category} {obj.object_id} ({distance:.2f} m)"
+                )
         if goal.stalled_steps > int(self.config.agent.approach_patience_steps):
             return self._give_up_goal(position, obj, distance, f"no progress for {goal.stalled_steps} steps")
-        waypoint = walk_along(path, float(self.config.sensor.max_step_m))
+        waypoint = self._next_waypoint(position, path)
         self._open_cycle(position, f"approach {obj.category} {obj.object_id}", goal.reason, None)
         return Action.move(waypoint, rationale=f"approach {obj.category} {obj.object_id}", look_at=obj.centroid)
 
@@ -388,6 +446,7 @@ class MetaNavAgent:
         half = 0.5 * np.maximum(np.asarray(obj.size, dtype=np.float64)[[0, 2]], 0.0)
         radius = float(np.linalg.norm(half)) + 0.45
         candidates: list[np.ndarray] = []
+        unexplored: list[np.ndarray] = []  # ring points on floor the map has not seen yet
         nearest = navmap.nearest_navigable(centroid)
         if nearest is not None:
             candidates.append(np.asarray(nearest, dtype=np.float64))
@@ -398,21 +457,30 @@ class MetaNavAgent:
             p[1] = position[1]
             if navmap.is_navigable(p):
                 candidates.append(p)
-        if not candidates:
+            elif _unexplored(navmap, p):
+                unexplored.append(p)
+        if not candidates and not unexplored:
             return None, None
+        if not candidates:
+            candidates = unexplored[:1]
         points = np.array(candidates)
         dist = np.asarray(navmap.distances_from(position, points), dtype=np.float64)
-        if not np.isfinite(dist).any():
-            return None, None
-        # prefer points that are both reachable and close to the object
-        closeness = np.array([_distance_to_box(p, obj) for p in points])
-        order = np.lexsort((dist, np.round(closeness, 1)))
-        for i in order:
+        # prefer points that see the object, then the shortest walk
+        blind = np.array([0 if line_of_sight(navmap, p, obj) else 1 for p in points])
+        for i in np.lexsort((dist, blind)):
             if not np.isfinite(dist[i]):
                 continue
             path = navmap.plan_path(position, points[i])
-            if path:
+            if path_reaches(path, points[i], 0.3):
                 return points[i], [np.asarray(p, dtype=np.float64) for p in path]
+        # Seen from afar across unexplored floor: head there through unknown space (optimistic
+        # planning, as a robot would), the map fills in on the way.
+        pool = np.array(candidates + unexplored)
+        euclid = np.array([_floor_distance(position, p) for p in pool])
+        for i in np.argsort(euclid)[:4]:
+            path = navmap.plan_path(position, pool[i], allow_unknown=True)
+            if path_reaches(path, pool[i], 0.3):
+                return pool[i], [np.asarray(p, dtype=np.float64) for p in path]
         return None, None
 
     # ---- Phase 2 ----------------------------------------------------------------------------------
@@ -475,7 +543,7 @@ class MetaNavAgent:
             t0 = time.perf_counter()
             path = navmap.plan_path(position, decision.target)
             self._add_latency("path", (time.perf_counter() - t0) * 1000.0)
-            if path:
+            if path_reaches(path, decision.target, _PATH_TOLERANCE_M):
                 break
             self._fail(f"frontier {decision.frontier_id} has no path on the agent's map; picking the next")
             self.planner.mark_unreachable(decision.frontier_id, self._t)
@@ -492,7 +560,7 @@ class MetaNavAgent:
                 decision.rationale,
                 decision.frontier_id,
             )
-        waypoint = walk_along(path, float(self.config.sensor.max_step_m))
+        waypoint = self._next_waypoint(position, path)
         return Action.move(waypoint, rationale=decision.rationale, look_at=decision.look_at)
 
     def _explore_without_frontiers(self, position: np.ndarray) -> Action:
@@ -509,8 +577,8 @@ class MetaNavAgent:
         navmap = self.map.navmap
         if navmap.is_navigable(goal):
             path = navmap.plan_path(position, goal)
-            if path:
-                target = walk_along(path, step)
+            if path_reaches(path, goal, _PATH_TOLERANCE_M):
+                target = self._next_waypoint(position, path)
         look = position + 3.0 * direction
         why = f"no usable frontier ({self._no_frontier_steps}/{patience}): looking toward the largest unknown area"
         self._decision("explore", None, why, direction=[round(float(direction[0]), 3), round(float(direction[2]), 3)])
@@ -518,20 +586,19 @@ class MetaNavAgent:
         return Action.move(target, rationale=why, look_at=look)
 
     def _unknown_direction(self, position: np.ndarray) -> np.ndarray:
-        """Unit floor direction of the 45° sector with the most unknown cells within 5 m.
+        """Unit floor direction of the 45° sector with the most unexplored cells within 5 m.
 
-        Falls back to turning 120° from the last heading when the map has no unknown cells nearby
-        (each step's views then cover new directions).
+        Falls back to turning 120° per try when the map has no unexplored cells nearby (each step's
+        views then cover new directions).
         """
-        snap = self.map.snapshot()
-        occ = snap.occupancy
-        if occ is not None and occ.size:
-            res = float(snap.resolution_m)
-            rows, cols = np.nonzero(np.asarray(occ) < 0)
-            if rows.size:
-                x = snap.origin_xz[0] + (cols + 0.5) * res
-                z = snap.origin_xz[1] + (rows + 0.5) * res
-                dx, dz = x - position[0], z - position[2]
+        navmap = self.map.navmap
+        explored = np.asarray(getattr(navmap, "explored", np.zeros((0, 0), dtype=bool)))
+        if explored.size:
+            res = float(navmap.resolution_m)
+            ii, kk = np.nonzero(~explored)  # [i, k] = [along x, along z]
+            if ii.size:
+                dx = navmap.origin_xz[0] + (ii + 0.5) * res - position[0]
+                dz = navmap.origin_xz[1] + (kk + 0.5) * res - position[2]
                 near = dx * dx + dz * dz <= 25.0
                 if near.any():
                     angles = np.arctan2(dz[near], dx[near])
@@ -541,6 +608,14 @@ class MetaNavAgent:
                     return np.array([math.cos(a), 0.0, math.sin(a)])
         a = (self._no_frontier_steps * 2.0 * math.pi) / 3.0
         return np.array([math.cos(a), 0.0, math.sin(a)])
+
+    def _next_waypoint(self, position: np.ndarray, path: Sequence[np.ndarray]) -> np.ndarray:
+        """≤ max_step_m along the planned path, from the agent's exact position (the path starts at
+        its cell centre); the height stays the agent's."""
+        pts = [np.asarray(position, dtype=np.float64)] + [np.asarray(p, dtype=np.float64) for p in path[1:]]
+        waypoint = walk_along(pts, float(self.config.sensor.max_step_m))
+        waypoint[1] = position[1]
+        return waypoint
 
     # ---- stopping and answering -------------------------------------------------------------------
     def _finish(self, position: np.ndarray, why: str) -> Action:
@@ -609,13 +684,18 @@ class MetaNavAgent:
             self._close_cycle()
 
     def _track_motion(self, position: np.ndarray) -> None:
-        """Blocked-move detection from the agent's own pose (it never sees the env's StepResult)."""
+        """Blocked-move detection from the agent's own pose (it never sees the env's StepResult).
+
+        A move is *blocked* when the agent ended far from the waypoint it commanded: it did not
+        move, or the world sent it elsewhere (the agent's map showed a way the real world lacks).
+        Two in a row make the current waypoint unreachable for a while.
+        """
         if self._last_move is None:
             return
         start, target = self._last_move
-        wanted = _floor_distance(start, target)
-        moved = _floor_distance(start, position)
-        if wanted > 0.2 and moved < _BLOCKED_MOVE_M:
+        wanted = min(_floor_distance(start, target), float(self.config.sensor.max_step_m))
+        missed = _floor_distance(position, target)
+        if wanted > 0.2 and missed > max(0.25, 0.5 * wanted):
             self._blocked_run += 1
             self._blocked_total += 1
         else:
