@@ -25,7 +25,7 @@ from __future__ import annotations
 import gzip
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -81,29 +81,35 @@ def _xyzw(wxyz: np.ndarray) -> list[float]:
 
 @dataclass
 class _Goals:
+    """Goal data of one house. View points and image goals depend only on the house, the instance and
+    the settings (image goals draw from their own generator seeded by house and instance), so they
+    are cached on the world and the episode generator's random stream never depends on the cache."""
+
     world: World
     config: Any  # MetaNavConfig
-    rng: np.random.Generator
-    vps: dict[int, list[ViewPoint]] = field(default_factory=dict)
-    images: dict[int, list[ImageGoalCamera]] = field(default_factory=dict)
+
+    def _vp_params(self) -> tuple:
+        s = self.config.sim
+        return (s.view_point_max_distance_m, s.view_point_spacing_m, self.config.sensor.height_m, s.max_view_points)
 
     def view_points(self, obj: ObjectInstance) -> list[ViewPoint]:
-        if obj.instance_id not in self.vps:
-            s = self.config.sim
-            self.vps[obj.instance_id] = view_points(
-                self.world, obj, s.view_point_max_distance_m, s.view_point_spacing_m,
-                self.config.sensor.height_m, s.max_view_points,
-            )
-        return self.vps[obj.instance_id]
+        params = self._vp_params()
+        key = ("view_points", obj.instance_id, params)
+        if key not in self.world.cache:
+            self.world.cache[key] = view_points(self.world, obj, *params)
+        return self.world.cache[key]
 
     def image_goals(self, obj: ObjectInstance) -> list[ImageGoalCamera]:
-        if obj.instance_id not in self.images:
-            s = self.config.sim
-            self.images[obj.instance_id] = image_goals(
-                self.world, obj, self.view_points(obj), self.rng, s.image_goal_size,
+        s = self.config.sim
+        params = (s.image_goal_size, s.image_goal_hfov_min_deg, s.image_goal_hfov_max_deg)
+        key = ("image_goals", obj.instance_id, params, self._vp_params())
+        if key not in self.world.cache:
+            rng = np.random.default_rng([self.world.house.seed, obj.instance_id, 0x1A6])
+            self.world.cache[key] = image_goals(
+                self.world, obj, self.view_points(obj), rng, s.image_goal_size,
                 (s.image_goal_hfov_min_deg, s.image_goal_hfov_max_deg),
             )
-        return self.images[obj.instance_id]
+        return self.world.cache[key]
 
     def valid(self) -> dict[str, list[ObjectInstance]]:
         """Category → instances that have at least one view point (reachable goals)."""
@@ -167,7 +173,7 @@ def _start(goals: _Goals, rng: np.random.Generator, targets: list[np.ndarray]) -
 
 
 def goat_content(world: World, config: Any, num_episodes: int, rng: np.random.Generator) -> dict[str, Any]:
-    goals = _Goals(world, config, rng)
+    goals = _Goals(world, config)
     valid = goals.valid()
     cats = list(valid)
     multi = [c for c in cats if len(valid[c]) >= 2]
@@ -223,7 +229,7 @@ def _iid(world: World, object_id: str) -> int:
 
 
 def ovon_content(world: World, config: Any, num_episodes: int, rng: np.random.Generator, synonyms: bool) -> dict[str, Any]:
-    goals = _Goals(world, config, rng)
+    goals = _Goals(world, config)
     valid = goals.valid()
     vocab = world.house.vocabulary
     cats = [c for c in valid if not synonyms or vocab.category(c).synonyms]
@@ -239,7 +245,7 @@ def ovon_content(world: World, config: Any, num_episodes: int, rng: np.random.Ge
         objs = valid[cat]
         points = goals.goal_points(objs)
         pos, yaw, geo = _start(goals, rng, points)
-        euclid = min(float(np.linalg.norm(o.position[[0, 2]] - pos[[0, 2]])) for o in objs)
+        euclid = min(float(np.linalg.norm(p[[0, 2]] - pos[[0, 2]])) for p in points)  # to the nearest view point
         closest = min(objs, key=lambda o: world.navmap.geodesic_distance(pos, goals.goal_points([o])))
         episodes.append({
             "episode_id": f"{world.house.seed:05d}-{e}",
@@ -354,7 +360,7 @@ def _tour_length(world: World, start: np.ndarray, targets: list[np.ndarray]) -> 
 
 
 def eqa_items(world: World, config: Any, num_episodes: int, rng: np.random.Generator) -> list[dict[str, Any]]:
-    goals = _Goals(world, config, rng)
+    goals = _Goals(world, config)
     valid = goals.valid()
     house = world.house
     items, seen = [], set()

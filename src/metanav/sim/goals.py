@@ -69,7 +69,7 @@ def view_points(world: World, obj: ObjectInstance, max_distance: float, spacing:
     dist = np.linalg.norm(gap, axis=1)
     keep = (dist <= max_distance) & (dist > 0)
     pts = pts[keep]
-    nav = np.array([world.navmap.is_navigable(np.array([p[0], 0.0, p[1]])) for p in pts], dtype=bool)
+    nav = world.navmap.navigable_mask(np.stack([pts[:, 0], np.zeros(len(pts)), pts[:, 1]], axis=1))
     pts, dist = pts[nav], dist[keep][nav]
     samples = object_samples(world, obj)
     if len(pts) == 0 or len(samples) == 0:

@@ -28,7 +28,7 @@ from metanav.sim.meshes import KIND_OBJECT, KIND_WALL, SceneMesh, build_scene_me
 from metanav.sim.render import make_raycasting_scene
 
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
-_FIELD_CACHE = 24
+_FIELD_CACHE = 16  # ~1 MB each for a 150 m² house at 5 cm
 
 
 class NavMap:
@@ -119,6 +119,16 @@ class NavMap:
         if not (lo[0] <= x < hi[0] and lo[1] <= z < hi[1]):
             return False
         return bool(self.navigable[self.to_cell(p)])
+
+    def navigable_mask(self, points: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`is_navigable` for (N, 3) world points."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        cols = np.floor((pts[:, 0] - self.origin[0]) / self.resolution).astype(np.int64)
+        rows = np.floor((pts[:, 2] - self.origin[1]) / self.resolution).astype(np.int64)
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        out = np.zeros(len(pts), dtype=bool)
+        out[inside] = self.navigable[rows[inside], cols[inside]]
+        return out
 
     def snap(self, point: np.ndarray) -> np.ndarray:
         """The centre of the navigable cell nearest to ``point`` (y = floor)."""
@@ -239,15 +249,16 @@ class NavMap:
         start = np.asarray(start, dtype=np.float64).reshape(3)
         if not self.is_navigable(start):
             start = self.snap(start)
-        target = self.snap(goal)
+        goal = np.asarray(goal, dtype=np.float64).reshape(3)
+        target = np.array([goal[0], 0.0, goal[2]]) if self.is_navigable(goal) else self.snap(goal)
         field = self.distance_field([target])
         cell = self.to_cell(start)
         if not np.isfinite(field[cell]):
             return None
         cells = self._descend(field, cell)
         pts = [np.array([start[0], 0.0, start[2]])] + [self.to_world(c) for c in cells[1:]]
-        if len(cells) == 1 or np.linalg.norm(pts[-1] - target) > 1e-9:
-            pts.append(target)
+        if np.linalg.norm(pts[-1] - target) > 1e-9:
+            pts.append(target)  # the exact target inside the goal cell (or its snapped centre)
         if len(pts) >= 2 and not self.segment_clear(pts[0], pts[1]):  # start off a cell centre: go via it
             pts.insert(1, self.to_world(cell))
         return self._string_pull(pts)
@@ -269,7 +280,7 @@ class NavMap:
             raise ValueError(f"max_distance must be >= 0, got {max_distance}")
         position = np.asarray(position, dtype=np.float64).reshape(3)
         target = np.asarray(target, dtype=np.float64).reshape(3)
-        snapped = self.snap(target)
+        snapped = target if self.is_navigable(target) else self.snap(target)
         blocked = float(np.hypot(*(snapped[[0, 2]] - target[[0, 2]]))) > max(self.agent_radius, self.resolution)
         path = self.shortest_path(position, snapped)
         if path is None:

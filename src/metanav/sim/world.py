@@ -7,7 +7,8 @@ them through a small cache keyed by the seed and the settings that shape them.
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
+from typing import Any
 
 from metanav.sim.config import SimConfig
 from metanav.sim.house import House, generate_house
@@ -16,7 +17,7 @@ from metanav.sim.navigation import NavMap
 from metanav.sim.render import Renderer
 
 _CACHE: OrderedDict[tuple, "World"] = OrderedDict()
-_CACHE_SIZE = 4
+_CACHE_SIZE = 6
 
 
 @dataclass
@@ -25,6 +26,8 @@ class World:
     mesh: SceneMesh
     renderer: Renderer
     navmap: NavMap
+    # goal data derived deterministically from the house (view points, image goals), by key
+    cache: dict[tuple, Any] = field(default_factory=dict)
 
 
 def build_world(seed: int, sim: SimConfig, agent_radius_m: float, agent_height_m: float) -> World:
