@@ -284,3 +284,31 @@ def test_simulator_house_named_object_outscores_unrelated(backend, kit):
         total += 1
         wins += int(res.best() in holders)
     assert total >= 5 and wins / total >= 0.9, f"{wins}/{total}"
+
+
+def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
+    """SIM's A-EQA questions, answered from a map that holds every object (what perfect perception and
+    full exploration would give): the offline answerer + judge reach a real LLM-Match (measured 82.5 on
+    these 30 questions; room-type questions are the weak kind, since rooms are inferred from contents)."""
+    pytest.importorskip("metanav.sim.episodes")
+    from metanav.config import load_config
+    from metanav.sim.episodes import make_episodes
+    from metanav.sim.house import generate_house, seed_from_scene_id
+    from metanav.types import MapObject
+
+    cfg = load_config()
+    marks = []
+    houses: dict[int, object] = {}
+    for ep in make_episodes("aeqa", 30, 0, cfg):
+        seed = seed_from_scene_id(ep.scene_id)
+        house = houses.setdefault(seed, generate_house(seed, cfg.sim))
+        colors = house.vocabulary.colors
+        objects = [
+            MapObject(o.instance_id, o.category, 0.9, o.position, o.aabb.lo, o.aabb.hi,
+                      mean_color=tuple(colors.get(o.color, (0, 0, 0))), description=f"{o.color} {o.material} {o.category}")
+            for o in house.objects
+        ]
+        sub = ep.subtasks[0]
+        answer = backend.answer(AnswerRequest(Instruction(GoalType.QUESTION, sub.question), objects)).text
+        marks.append(backend.judge(JudgeRequest(sub.question, sub.answer, answer, sub.extra_answers)).llm_match)
+    assert len(marks) == 30 and float(np.mean(marks)) >= 65.0, marks

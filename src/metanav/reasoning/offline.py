@@ -62,6 +62,10 @@ SIM_FLOOR = 0.35
 SIM_CEIL = 0.85
 JUDGE_SIM_FLOOR = 0.45  # judge: content-word similarity below this counts as unrelated (kitchen~bedroom ≈ 0.5)
 NEIGHBOUR_RADIUS_M = 2.0  # objects this close to an object are its "neighbours" in descriptions
+ROOM_RADIUS_M = 3.0  # objects this close share a room when the room is inferred from its contents
+ROOM_TYPES = ("living room", "kitchen", "dining room", "bedroom", "bathroom", "office", "laundry room", "closet", "hallway")
+MATERIAL_WORDS = set("wood wooden metal steel iron fabric leather glass plastic marble stone ceramic wicker rattan velvet".split())
+SUBJECT_MIN_SIM = 0.8  # a question's object matched by embedding only (not named) must be this close
 COLOR_WORDS = (
     "white black grey gray brown beige red blue green yellow orange pink purple teal cream silver navy "
     "olive gold dark light wooden metal glass"
@@ -173,10 +177,16 @@ def _mentions(text: str, phrase: str) -> int:
     return -1
 
 
+COLOR_PHRASES = ("dark brown", "light blue", "dark blue", "light green", "dark green", "light grey", "dark grey")
+
+
 def object_color(obj: MapObject) -> str:
-    for w in _words(obj.description):
-        if w in COLOR_WORDS:
-            return w
+    """The colour the description names (two-word colours first), else the name of the mean colour."""
+    text = obj.description.lower()
+    found = [(pos, -len(c), c) for c in COLOR_PHRASES if (pos := _mentions(text, c)) >= 0]
+    found += [(i, -len(w), w) for i, w in enumerate(_words(text)) if w in COLOR_WORDS and w not in ("dark", "light")]
+    if found:
+        return min(found)[2]
     return color_name(obj.mean_color) if tuple(obj.mean_color) != (0, 0, 0) else ""
 
 
@@ -416,10 +426,34 @@ class OfflineBackend:
         e_ph = self.embedder.embed(phrases)
         sims = e_ph @ e_cat.T
         i, j = np.unravel_index(int(np.argmax(sims)), sims.shape)
-        if float(sims[i, j]) < self.config.target_threshold:
+        if float(sims[i, j]) < SUBJECT_MIN_SIM:
             return None, []
         cat = cats[int(j)]
         return cat, [o for o in objects if o.category == cat]
+
+    def room_scores(self, obj: MapObject, objects: list[MapObject]) -> dict[str, float]:
+        """How well each common room type fits the object and its neighbours (within 3 m).
+
+        The robot's map has no room labels, so the room is inferred like a person would: a bed and a
+        nightstand make a bedroom. Mean of category↔room-name similarities, the object itself
+        weighted most (62% right on simulator houses with ground-truth objects)."""
+        near = [obj] + neighbours(obj, objects, ROOM_RADIUS_M)
+        cats = [o.category for o in near]
+        sims = self.embedder.embed(cats) @ self.embedder.embed(list(ROOM_TYPES)).T
+        w = np.array([1.0] + [0.6] * (len(cats) - 1))
+        mean = (w[:, None] * sims).sum(axis=0) / w.sum()
+        return {room: float(v) for room, v in zip(ROOM_TYPES, mean)}
+
+    def _in_room(self, subject: list[MapObject], objects: list[MapObject], room: str) -> list[MapObject]:
+        """The instances of ``subject`` in the asked room: the group (instances ≤ 3 m apart) that fits
+        the room best."""
+        groups: list[list[MapObject]] = []
+        for o in sorted(subject, key=lambda o: o.object_id):
+            hit = [g for g in groups if any(np.linalg.norm((o.centroid - m.centroid)[[0, 2]]) <= ROOM_RADIUS_M for m in g)]
+            merged = [o] + [m for g in hit for m in g]
+            groups = [g for g in groups if g not in hit] + [merged]
+        fit = [np.mean([self.room_scores(m, objects)[room] for m in g]) for g in groups]
+        return groups[int(np.argmax(fit))] if groups else []
 
     def answer_text(self, request: AnswerRequest) -> tuple[str | None, str]:
         """(answer or None, how it was derived) from the semantic map."""
@@ -427,32 +461,58 @@ class OfflineBackend:
         ql = q.lower()
         objs = request.objects
         cat, subject = self._subject(q, objs)
+        room = next((r for r in ROOM_TYPES if _mentions(ql, r) >= 0), None)
         yes_no = re.match(r"^\s*(is|are|does|do|can|has|have)\b", ql) is not None
+        if room is not None and subject and not re.search(r"\b(which|what) room\b", ql):
+            subject = self._in_room(subject, objs, room)
         if re.match(r"^\s*how many\b", ql):
-            return str(len(subject)), f"counted {len(subject)} x {cat}"
+            return str(len(subject)), f"counted {len(subject)} x {cat}" + (f" in the {room}" if room else "")
         if yes_no and re.search(r"\b(there|any)\b", ql):
             return ("Yes" if subject else "No"), f"existence of {cat or 'the named object'}: {len(subject)} mapped"
-        if subject:
-            main = max(subject, key=lambda o: (o.num_detections, -o.object_id))  # the best-observed instance
-            if re.search(r"\bcolou?r\b", ql):
-                color = object_color(main)
-                return (color or None), f"colour of {cat} object {main.object_id}"
-            if re.match(r"^\s*where\b", ql):
-                near = [o.category for o in neighbours(main, objs)]
-                if near:
-                    return f"next to the {near[0]}", f"neighbours of {cat} object {main.object_id}"
-                c = main.centroid
-                return f"at ({c[0]:.1f}, {c[2]:.1f})", f"position of {cat} object {main.object_id}"
-            if re.search(r"\b(on|next to|near|beside|above|under|below|behind)\b", ql):
-                near = [o.category for o in neighbours(main, objs, 1.2)]
-                if near:
-                    return near[0], f"nearest object to {cat} object {main.object_id}"
+        if not subject:
             if yes_no:
-                return "Yes", f"{cat} is in the map"
-            return cat, f"object the question names: {cat}"
+                return "No", "the question's object is not in the map"
+            return None, "nothing in the map matches the question"
+        main = self._main_instance(ql, subject)
+        return self._describe_answer(ql, cat, main, objs, yes_no)
+
+    def _main_instance(self, ql: str, subject: list[MapObject]) -> MapObject:
+        """The instance the question means: one of the colour it names, else the best observed."""
+        named = [w for w in _words(ql) if w in COLOR_WORDS]
+        pool = [o for o in subject if object_color(o) in named] or subject
+        return max(pool, key=lambda o: (o.num_detections, -o.object_id))
+
+    def _describe_answer(self, ql: str, cat: str | None, main: MapObject, objs: list[MapObject], yes_no: bool) -> tuple[str | None, str]:
+        tag = f"{cat} object {main.object_id}"
+        if re.search(r"\bcolou?r\b", ql):
+            color = object_color(main)
+            return (color or None), f"colour of {tag}"
+        if re.search(r"\bmaterial\b|\bmade of\b", ql):
+            mat = next((w for w in _words(main.description) if w in MATERIAL_WORDS), None)
+            return mat, f"material of {tag} from its description" if mat else f"no material known for {tag}"
+        if re.search(r"\b(which|what) room\b", ql):
+            fit = self.room_scores(main, objs)
+            best = max(fit, key=lambda r: fit[r])
+            return best, f"room inferred from the neighbours of {tag}"
+        if re.search(r"\bon top of\b|\bwhat is on\b|\bwhat's on\b", ql):
+            top = _objects_on(main, objs)
+            if top:
+                o = top[0]
+                return f"a {object_color(o)} {o.category}".replace("a  ", "a "), f"object standing on {tag}"
+            return None, f"nothing mapped on {tag}"
+        if re.match(r"^\s*where\b", ql):
+            near = [o.category for o in neighbours(main, objs)]
+            if near:
+                return f"next to the {near[0]}", f"neighbours of {tag}"
+            c = main.centroid
+            return f"at ({c[0]:.1f}, {c[2]:.1f})", f"position of {tag}"
+        if re.search(r"\b(next to|near|beside|above|under|below|behind)\b", ql):
+            near = [o.category for o in neighbours(main, objs, 1.2)]
+            if near:
+                return near[0], f"nearest object to {tag}"
         if yes_no:
-            return "No", "the question's object is not in the map"
-        return None, "nothing in the map matches the question"
+            return "Yes", f"{cat} is in the map"
+        return cat, f"object the question names: {cat}"
 
     # ------------------------------------------------------------------------------------- judge
 
@@ -522,6 +582,18 @@ def _token_f1(ref: str, cand: str) -> float:
         return 0.0
     p, rc = common / len(c), common / len(r)
     return 2 * p * rc / (p + rc)
+
+
+def _objects_on(support: MapObject, objects: list[MapObject]) -> list[MapObject]:
+    """Objects whose centre lies over the support's footprint and above its middle (on top of it)."""
+    lo, hi = support.bbox_min, support.bbox_max
+    out = []
+    for o in objects:
+        c = o.centroid
+        if o.object_id != support.object_id and lo[0] - 0.1 <= c[0] <= hi[0] + 0.1 and lo[2] - 0.1 <= c[2] <= hi[2] + 0.1:
+            if c[1] > (lo[1] + hi[1]) / 2.0 and o.bbox_min[1] >= hi[1] - 0.15:
+                out.append(o)
+    return sorted(out, key=lambda o: (-o.num_detections, o.object_id))
 
 
 def _try_ids(refl: Reflection | None) -> set[int]:
