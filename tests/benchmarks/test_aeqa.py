@@ -114,3 +114,10 @@ def test_malformed_items() -> None:
     _expect(items, "q-0001", "question_id")
     with pytest.raises(DatasetFormatError, match="expected a list"):
         parse_aeqa({"questions": []}, "aeqa.json")  # type: ignore[arg-type]
+
+
+def test_non_finite_reference_length_is_named() -> None:
+    items = read_json(POSED)
+    items[2]["reference_path_length"] = float("inf")
+    with pytest.raises(DatasetFormatError, match="expected a finite number, got inf"):
+        parse_aeqa(items, "aeqa.json")

@@ -167,6 +167,11 @@ def _find_in_folder(folder: Path) -> tuple[Path, Path | None, Path | None]:
         if (base / OPENEQA_FILE).is_file():
             subset = base / OPENEQA_SUBSET_FILE
             return base / OPENEQA_FILE, subset if subset.is_file() else None, None
+    for base in (folder, folder / "aeqa"):
+        named = sorted(base.glob("aeqa_questions*.json*")) if base.is_dir() else []
+        named = [p for p in named if is_json_file(p)]
+        if len(named) == 1:  # e.g. the embedded benchmark's aeqa_questions.json.gz
+            return named[0], None, None
     raise FileNotFoundError(
         f"no A-EQA questions in {folder}: expected {AEQA_3DMEM_FILE} (3D-Mem) or {OPENEQA_FILE} "
         f"(+ {OPENEQA_SUBSET_FILE}) from OpenEQA"

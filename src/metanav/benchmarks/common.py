@@ -157,6 +157,8 @@ def _kind(value: Any) -> str:
         return "null"
     if isinstance(value, (list, tuple)):
         return f"a list of {len(value)}"
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)  # inf / nan: say which
     return type(value).__name__
 
 

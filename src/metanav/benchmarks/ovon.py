@@ -102,6 +102,15 @@ def _is_split_folder(folder: Path) -> bool:
     return (folder / "content").is_dir() or any(is_json_file(p) for p in own)
 
 
+def _split_name(folder: Path) -> str:
+    """The folder's split: its name, or (for a folder named otherwise) the one split file it holds."""
+    if folder.name in SPLITS:
+        return folder.name
+    own = [p.name.split(".")[0] for p in json_files_in(folder)]
+    named = [n for n in own if n in SPLITS]
+    return named[0] if len(named) == 1 else folder.name
+
+
 def _resolve(path: Path, split: str | None) -> list[tuple[str, Path]]:
     """(split name, folder or file) pairs that ``path`` and ``split`` name."""
     if is_json_file(path):
@@ -112,7 +121,7 @@ def _resolve(path: Path, split: str | None) -> list[tuple[str, Path]]:
             return [(part, path.parent / part) for part in parts]  # ".../val_unseen" in an easy/hard copy
         raise FileNotFoundError(f"HM3D-OVON path not found: {path}")
     if _is_split_folder(path):
-        return [(path.name, path)]
+        return [(_split_name(path), path)]
     present = sorted(p.name for p in path.iterdir() if _is_split_folder(p))
     if split is None:
         if len(present) == 1:
