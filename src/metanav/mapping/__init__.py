@@ -43,7 +43,7 @@ from typing import Any
 
 from metanav.mapping.config import MappingConfig
 
-__all__ = ["MappingConfig", "SpatialMemory", "NavigableMap", "VoxelMap", "SemanticMap"]
+__all__ = ["MappingConfig", "NavigableMap", "SemanticMap", "SpatialMemory", "VoxelMap"]
 
 _LAZY = {
     "SpatialMemory": "metanav.mapping.memory",

@@ -27,6 +27,17 @@ from metanav.types import FrontierRegion, Observation
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
+def dilate8(mask: np.ndarray) -> np.ndarray:
+    """8-neighbour binary dilation by shifted ORs (a few times faster than ndimage on small grids)."""
+    pad = np.pad(mask, 1)
+    out = np.zeros_like(mask)
+    h, w = mask.shape
+    for di in (0, 1, 2):
+        for dk in (0, 1, 2):
+            out |= pad[di : di + h, dk : dk + w]
+    return out
+
+
 def downscale(rgb: np.ndarray, longest: int) -> np.ndarray:
     """RGB image shrunk by the smallest integer stride that brings its longest side to at most
     ``longest`` (cheap at 1280², and what a VLM prompt needs)."""
@@ -35,11 +46,12 @@ def downscale(rgb: np.ndarray, longest: int) -> np.ndarray:
     return np.ascontiguousarray(rgb[::f, ::f]) if f > 1 else rgb.copy()
 
 
-def view_score(obs: Observation, point: np.ndarray) -> float:
+def view_score(obs: Observation, point: np.ndarray, t_cam_world: np.ndarray | None = None) -> float:
     """How squarely a view looks at a world point: in (0.01, 1] when the point projects into the
     image (1 at the centre), else at most 0.01 by how well the camera faces it (so every region gets
     the view that at least faces it; real sightings always win)."""
-    t_cam_world = np.linalg.inv(obs.camera_pose)
+    if t_cam_world is None:
+        t_cam_world = np.linalg.inv(obs.camera_pose)
     pc = t_cam_world[:3, :3] @ point + t_cam_world[:3, 3]
     k = obs.intrinsics
     if pc[2] > 0.1:
@@ -81,8 +93,8 @@ class FrontierTracker:
         """Boolean floor grid of frontier cells (see the module docstring)."""
         explored, obstacle = navmap.explored, navmap.obstacle
         unexplored = ~explored & ~obstacle
-        near_explored = ndimage.binary_dilation(explored, structure=_EIGHT)
-        near_unexplored = ndimage.binary_dilation(unexplored, structure=_EIGHT)
+        near_explored = dilate8(explored)
+        near_unexplored = dilate8(unexplored)
         return (frontier_count > 0) & ~obstacle & near_explored & near_unexplored
 
     def update(
@@ -107,9 +119,10 @@ class FrontierTracker:
             dist, nearest_reach = ndimage.distance_transform_edt(~reach, return_indices=True)
         max_approach_cells = max(2.0, 1.5 / navmap.resolution_m)
         new: list[tuple[FrontierRegion, np.ndarray]] = []
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
         objects = ndimage.find_objects(labels)
         for lab, sl in enumerate(objects, start=1):
-            if sl is None:
+            if sl is None or sizes[lab] < cfg.min_frontier_cells:
                 continue
             local = labels[sl] == lab
             cells = np.argwhere(local) + np.array([sl[0].start, sl[1].start])
@@ -176,6 +189,7 @@ class FrontierTracker:
                 used_old.add(best)
         tracked: list[_Tracked] = []
         scaled: dict[int, np.ndarray] = {}
+        inverses = [np.linalg.inv(o.camera_pose) for o in observations]
         for a, (region, keys) in enumerate(new):
             item = _Tracked(region, keys)
             if a in assigned:
@@ -187,16 +201,18 @@ class FrontierTracker:
             else:
                 region.region_id = self.next_id
                 self.next_id += 1
-            self._pick_view(item, observations, scaled)
+            self._pick_view(item, observations, inverses, scaled)
             tracked.append(item)
         self.tracked = tracked
 
-    def _pick_view(self, item: _Tracked, observations: list[Observation], scaled: dict[int, np.ndarray]) -> None:
+    def _pick_view(
+        self, item: _Tracked, observations: list[Observation], inverses: list[np.ndarray], scaled: dict[int, np.ndarray]
+    ) -> None:
         """Keep the view that looks at the region most squarely; fresh views win unless much worse."""
         target = item.region.centroid + np.array([0.0, 0.5, 0.0])
         best, best_score = None, 0.0
         for n, obs in enumerate(observations):
-            s = view_score(obs, target)
+            s = view_score(obs, target, inverses[n])
             if s > best_score:
                 best, best_score = n, s
         if best is None or best_score < 0.5 * item.view_score:

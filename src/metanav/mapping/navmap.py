@@ -25,7 +25,7 @@ from skimage.graph import MCP_Geometric
 
 def disk(radius_cells: float) -> np.ndarray:
     """Boolean disc structuring element of the given radius (in cells)."""
-    r = int(math.floor(radius_cells))
+    r = math.floor(radius_cells)
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     return (xx * xx + yy * yy) <= radius_cells * radius_cells + 1e-9
 
@@ -76,8 +76,8 @@ class NavigableMap:
             raise ValueError(f"point must be a finite (x, y, z) or (x, z), got {p.tolist()}")
         x, z = (p[0], p[2]) if p.shape[0] == 3 else (p[0], p[1])
         return (
-            int(math.floor((x - self.origin_xz[0]) / self.resolution_m)),
-            int(math.floor((z - self.origin_xz[1]) / self.resolution_m)),
+            math.floor((x - self.origin_xz[0]) / self.resolution_m),
+            math.floor((z - self.origin_xz[1]) / self.resolution_m),
         )
 
     def cell_to_world(self, i: int, k: int) -> np.ndarray:

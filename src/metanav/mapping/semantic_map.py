@@ -1,8 +1,9 @@
 """The object-centric semantic map M_sem (paper §3.2): detections → 3D proposals → fused objects.
 
-A detection's mask pixels with valid depth are back-projected (strided to at most
-``max_points_per_detection``); the depth values are split at gaps > 0.3 m and only the largest
-depth segment is kept, so a mask bleeding onto the wall behind an object does not smear it. The
+A detection's mask pixels with valid depth are back-projected (the mask's box is strided so at
+most about ``max_points_per_detection`` pixels are read); the depth values are split at gaps
+> 0.3 m and only the largest depth segment is kept, so a mask bleeding onto the wall behind an
+object does not smear it. The
 points are voxel-downsampled (``object_voxel_m``) and described by a 72-bin HSV colour histogram of
 the masked pixels.
 
@@ -158,12 +159,13 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
     x0, y0, x1, y1 = det.bbox
     if x1 <= x0 or y1 <= y0:
         return None
-    mask = det.mask[y0:y1, x0:x1]
-    ys, xs = np.nonzero(mask)
+    # stride the bbox first, so a 1280² mask costs what a 100² one does
+    stride = max(1, int(np.floor(np.sqrt((y1 - y0) * (x1 - x0) / config.max_points_per_detection))))
+    ys, xs = np.nonzero(det.mask[y0:y1:stride, x0:x1:stride])
+    area = len(ys) * stride * stride  # mask pixels (estimated when strided)
     if len(ys) < config.min_object_points:
         return None
-    stride = max(1, int(np.ceil(len(ys) / config.max_points_per_detection)))
-    ys, xs = ys[::stride] + y0, xs[::stride] + x0
+    ys, xs = ys * stride + y0, xs * stride + x0
     d = obs.depth[ys, xs].astype(np.float64)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(d) & (d >= config.min_depth_m) & (d <= config.max_depth_m)
@@ -178,14 +180,14 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
     cam = np.stack([(xs - k.cx) / k.fx * d, (ys - k.cy) / k.fy * d, d], axis=1)
     world = cam @ obs.camera_pose[:3, :3].T + obs.camera_pose[:3, 3]
     points = voxel_downsample(world, config.object_voxel_m)
-    pixels = obs.rgb[ys, xs]
+    pixels = obs.rgb[ys[:: max(1, len(ys) // 800)], xs[:: max(1, len(xs) // 800)]]  # ≤ ~800 for colour
     mean = tuple(int(c) for c in pixels.mean(axis=0).round())
     h, w = obs.depth.shape
     pad_x, pad_y = max(2, (x1 - x0) // 8), max(2, (y1 - y0) // 8)
     crop = obs.rgb[max(0, y0 - pad_y) : min(h, y1 + pad_y), max(0, x0 - pad_x) : min(w, x1 + pad_x)]
     # a good view: large in the image, confident, not cut by the image border
     touches = x0 <= 0 or y0 <= 0 or x1 >= w or y1 >= h
-    score = float(det.confidence) * (len(ys) * stride / (h * w)) * (0.5 if touches else 1.0)
+    score = float(det.confidence) * (area / (h * w)) * (0.5 if touches else 1.0)
     return Proposal(
         category=det.category,
         confidence=float(det.confidence),
@@ -221,14 +223,20 @@ class _Object:
     _tree: cKDTree | None = None
     bbox_min: np.ndarray = field(default_factory=lambda: np.zeros(3))
     bbox_max: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    centroid: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    diagonal: float = 0.0
+    category: str = ""
 
     def refresh(self) -> None:
+        """Re-derive the robust box, centre, size and voted category after a change."""
         self._tree = None
         if len(self.points) >= 20:
-            self.bbox_min = np.percentile(self.points, 1, axis=0)
-            self.bbox_max = np.percentile(self.points, 99, axis=0)
+            self.bbox_min, self.bbox_max = np.percentile(self.points, [1, 99], axis=0)
         else:
             self.bbox_min, self.bbox_max = self.points.min(axis=0), self.points.max(axis=0)
+        self.centroid = (self.bbox_min + self.bbox_max) / 2.0
+        self.diagonal = float(np.linalg.norm(self.bbox_max - self.bbox_min))
+        self.category = max(self.votes.items(), key=lambda kv: kv[1])[0]
 
     @property
     def tree(self) -> cKDTree:
@@ -237,17 +245,9 @@ class _Object:
         return self._tree
 
     @property
-    def category(self) -> str:
-        return max(self.votes.items(), key=lambda kv: kv[1])[0]
-
-    @property
-    def centroid(self) -> np.ndarray:
-        return (self.bbox_min + self.bbox_max) / 2.0
-
-    @property
     def mean_color(self) -> tuple[int, int, int]:
         c = self.color_sum / max(self.num_detections, 1)
-        return (int(round(c[0])), int(round(c[1])), int(round(c[2])))
+        return (round(c[0]), round(c[1]), round(c[2]))
 
 
 def _box_iou(amin: np.ndarray, amax: np.ndarray, bmin: np.ndarray, bmax: np.ndarray, pad: float) -> float:
@@ -265,8 +265,10 @@ class SemanticMap:
         self._objects: dict[int, _Object] = {}
         self._next_id = 0
         self._rng = np.random.default_rng(0)
+        self._cached: list[MapObject] | None = None
 
     def reset(self) -> None:
+        self._cached = None
         self._objects.clear()
         self._next_id = 0
         self._rng = np.random.default_rng(0)
@@ -275,16 +277,9 @@ class SemanticMap:
         return len(self._objects)
 
     # --- association -----------------------------------------------------------------------------
-    def _score(self, prop: Proposal, obj: _Object) -> tuple[float, float]:
-        """(association score, visual similarity); score −1 when the object is too far away."""
+    def _score(self, prop: Proposal, obj: _Object, pmin: np.ndarray, pmax: np.ndarray) -> tuple[float, float]:
+        """(association score, visual similarity) of a proposal and a nearby object."""
         cfg = self.config
-        pmin, pmax = prop.points.min(axis=0), prop.points.max(axis=0)
-        pc = (pmin + pmax) / 2.0
-        reach = cfg.association_distance_m + 0.5 * (
-            np.linalg.norm(obj.bbox_max - obj.bbox_min) + np.linalg.norm(pmax - pmin)
-        )
-        if np.linalg.norm(pc - obj.centroid) > reach:
-            return -1.0, 0.0
         probe = prop.points if len(prop.points) <= 400 else prop.points[:: len(prop.points) // 400 + 1]
         dist, _ = obj.tree.query(probe, k=1, distance_upper_bound=1.5 * cfg.object_voxel_m + 1e-6)
         overlap = float(np.isfinite(dist).mean())
@@ -300,9 +295,22 @@ class SemanticMap:
         return score, visual
 
     def associate(self, prop: Proposal) -> int | None:
-        best, best_score = None, self.config.association_threshold
-        for oid, obj in self._objects.items():
-            score, visual = self._score(prop, obj)
+        """Id of the object the proposal belongs to, or None. Only objects whose centre lies within
+        ``association_distance_m`` plus both half diagonals are scored (one vectorised gate)."""
+        if not self._objects:
+            return None
+        cfg = self.config
+        pmin, pmax = prop.points.min(axis=0), prop.points.max(axis=0)
+        objs = list(self._objects.values())
+        centres = np.array([o.centroid for o in objs])
+        diags = np.array([o.diagonal for o in objs])
+        reach = cfg.association_distance_m + 0.5 * (diags + float(np.linalg.norm(pmax - pmin)))
+        near = np.nonzero(np.linalg.norm(centres - (pmin + pmax) / 2.0, axis=1) <= reach)[0]
+        best, best_score = None, cfg.association_threshold
+        for n in near:
+            obj = objs[int(n)]
+            oid = obj.object_id
+            score, visual = self._score(prop, obj, pmin, pmax)
             if visual < self.config.min_visual_similarity:
                 continue
             if score >= best_score:
@@ -350,6 +358,7 @@ class SemanticMap:
 
     def update(self, observations: list[Observation], detections: list[list[Detection]]) -> None:
         """Fuse one step's detections; then count misses and prune spurious one-offs."""
+        self._cached = None
         seen: set[int] = set()
         for obs, dets in zip(observations, detections):
             for det in dets:
@@ -366,50 +375,55 @@ class SemanticMap:
         self._count_misses(observations, seen)
 
     # --- pruning ---------------------------------------------------------------------------------
-    def _clearly_visible(self, obj: _Object, obs: Observation, t_cam_world: np.ndarray) -> bool:
-        """The object's centre projects well inside the image, unoccluded, large enough to detect."""
+    def _clearly_visible(self, objs: list[_Object], obs: Observation) -> np.ndarray:
+        """Per object: its centre projects well inside the image, unoccluded (the depth there is
+        within the object's half size), and it would be big enough (≥ 12 px) to detect."""
         cfg = self.config
-        pc = t_cam_world[:3, :3] @ obj.centroid + t_cam_world[:3, 3]
-        z = pc[2]
-        if z <= cfg.min_depth_m or z > cfg.max_depth_m:
-            return False
+        t_cam_world = np.linalg.inv(obs.camera_pose)
+        centres = np.array([o.centroid for o in objs])
+        extent = np.array([float(np.max(o.bbox_max - o.bbox_min)) for o in objs])
+        pc = centres @ t_cam_world[:3, :3].T + t_cam_world[:3, 3]
+        z = pc[:, 2]
         k = obs.intrinsics
-        u = k.fx * pc[0] / z + k.cx
-        v = k.fy * pc[1] / z + k.cy
-        if not (0.1 * k.width <= u < 0.9 * k.width and 0.1 * k.height <= v < 0.9 * k.height):
-            return False
-        extent_px = float(np.max(obj.bbox_max - obj.bbox_min)) * k.fx / z
-        if extent_px < 12.0:
-            return False
-        d = float(obs.depth[int(v), int(u)])
-        if not np.isfinite(d) or d <= 0:
-            return False
-        half = 0.5 * float(np.max(obj.bbox_max - obj.bbox_min))
-        return abs(d - z) <= max(0.3, half)
+        ok = (z > cfg.min_depth_m) & (z <= cfg.max_depth_m)
+        zs = np.where(ok, z, 1.0)
+        u = k.fx * pc[:, 0] / zs + k.cx
+        v = k.fy * pc[:, 1] / zs + k.cy
+        ok &= (u >= 0.1 * k.width) & (u < 0.9 * k.width) & (v >= 0.1 * k.height) & (v < 0.9 * k.height)
+        ok &= extent * k.fx / zs >= 12.0
+        ui = np.clip(u.astype(int), 0, k.width - 1)
+        vi = np.clip(v.astype(int), 0, k.height - 1)
+        d = obs.depth[vi, ui].astype(np.float64)
+        with np.errstate(invalid="ignore"):
+            ok &= np.isfinite(d) & (d > 0) & (np.abs(d - z) <= np.maximum(0.3, 0.5 * extent))
+        return ok
 
     def _count_misses(self, observations: list[Observation], seen: set[int]) -> None:
         cfg = self.config
-        doomed = []
-        inverses = [np.linalg.inv(obs.camera_pose) for obs in observations]
-        for oid, obj in self._objects.items():
-            if oid in seen:
-                continue
-            if any(self._clearly_visible(obj, obs, t) for obs, t in zip(observations, inverses)):
+        objs = [o for oid, o in self._objects.items() if oid not in seen]
+        if not objs:
+            return
+        visible = np.zeros(len(objs), dtype=bool)
+        for obs in observations:
+            visible |= self._clearly_visible(objs, obs)
+        for obj, vis in zip(objs, visible):
+            if vis:
                 obj.misses += 1
             if obj.num_detections <= cfg.prune_max_detections and obj.misses >= cfg.prune_min_misses:
-                doomed.append(oid)
-        for oid in doomed:
-            del self._objects[oid]
+                del self._objects[obj.object_id]
 
     # --- output ----------------------------------------------------------------------------------
     def _internal(self) -> list[_Object]:
         return list(self._objects.values())
 
     def objects(self) -> list[MapObject]:
-        out = [self._to_map_object(o) for o in self._objects.values()]
-        for m in out:
-            m.description = self.describe(m, out)
-        return out
+        """Snapshot of M_sem with descriptions (cached until the next update)."""
+        if self._cached is None:
+            out = [self._to_map_object(o) for o in self._objects.values()]
+            for m in out:
+                m.description = self.describe(m, out)
+            self._cached = out
+        return list(self._cached)
 
     @staticmethod
     def _to_map_object(o: _Object) -> MapObject:
@@ -420,7 +434,7 @@ class SemanticMap:
             centroid=o.centroid.copy(),
             bbox_min=o.bbox_min.copy(),
             bbox_max=o.bbox_max.copy(),
-            num_points=int(len(o.points)),
+            num_points=len(o.points),
             num_detections=o.num_detections,
             category_votes=dict(o.votes),
             mean_color=o.mean_color,
@@ -429,16 +443,15 @@ class SemanticMap:
             last_seen_step=o.last_seen_step,
         )
 
-    def neighbours(self, obj: MapObject, others: list[MapObject], radius_m: float) -> list[MapObject]:
+    @staticmethod
+    def neighbours(obj: MapObject, others: list[MapObject], radius_m: float) -> list[MapObject]:
         """Other objects within ``radius_m`` (floor distance), nearest first."""
-        res = []
-        for o in others:
-            if o.object_id == obj.object_id:
-                continue
-            d = float(np.linalg.norm((o.centroid - obj.centroid)[[0, 2]]))
-            if d <= radius_m:
-                res.append((d, o))
-        return [o for _, o in sorted(res, key=lambda t: t[0])]
+        if not others:
+            return []
+        centres = np.array([o.centroid[[0, 2]] for o in others])
+        d = np.linalg.norm(centres - obj.centroid[[0, 2]], axis=1)
+        order = np.argsort(d, kind="stable")
+        return [others[i] for i in order if d[i] <= radius_m and others[i].object_id != obj.object_id]
 
     def describe(self, obj: MapObject, others: list[MapObject] | None = None) -> str:
         """"a red chair (0.5×0.9×0.5 m, medium) near the table and bed" — category, colour, size and

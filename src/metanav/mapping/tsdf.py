@@ -65,10 +65,8 @@ def _depth_bounds(depth, stride, fx, fy, cx, cy, rot, trans, dmin, dmax):  # pra
             n += 1
             for a in range(3):
                 p = rot[a, 0] * xc + rot[a, 1] * yc + rot[a, 2] * d + trans[a]
-                if p < lo[a]:
-                    lo[a] = p
-                if p > hi[a]:
-                    hi[a] = p
+                lo[a] = min(lo[a], p)
+                hi[a] = max(hi[a], p)
     return lo, hi, n
 
 
@@ -103,8 +101,8 @@ def _fuse_box(
                     continue
                 xc = bx + rot_cw[0, 2] * pz
                 yc = by + rot_cw[1, 2] * pz
-                u = int(math.floor(fx * xc / zc + cx + 0.5))
-                v = int(math.floor(fy * yc / zc + cy + 0.5))
+                u = math.floor(fx * xc / zc + cx + 0.5)
+                v = math.floor(fy * yc / zc + cy + 0.5)
                 if u < 0 or u >= w or v < 0 or v >= h:
                     continue
                 d = depth[v, u]
@@ -114,65 +112,62 @@ def _fuse_box(
                 if sdf < -behind:
                     continue
                 val = sdf / trunc
-                if val > 1.0:
-                    val = 1.0
+                val = min(val, 1.0)
                 w_old = weight[i, j, k]
                 w_new = w_old + 1.0
                 tsdf[i, j, k] = (tsdf[i, j, k] * w_old + val) / w_new
-                weight[i, j, k] = w_new if w_new < max_w else max_w
+                weight[i, j, k] = min(max_w, w_new)
                 if w_old < min_w and w_new >= min_w and in_rxy and region[4] <= k < region[5]:
                     newly[ii] += 1
     return newly.sum()
 
 
 @njit(cache=True)
-def _column_maps(tsdf, weight, min_w, floor_j, obs_j0, obs_j1, band_j1):  # pragma: no cover - numba
-    """Per floor cell (i, k): explored, obstacle and the number of frontier voxels in the band.
+def _column_maps_box(
+    tsdf, weight, min_w, floor_j, obs_j0, obs_j1, band_j1, i0, i1, k0, k1, explored, obstacle, frontier
+):  # pragma: no cover - numba
+    """Per floor cell (i, k) of the box [i0, i1) × [k0, k1): explored, obstacle and the number of
+    frontier voxels in the band, written into the three output grids.
 
     ``floor_j`` is the array layer just above the floor (layer 0); the layer below is the floor
     itself. Explored = the floor-level voxel was seen free or the floor voxel was seen occupied.
     Obstacle = an occupied voxel in layers [obs_j0, obs_j1). Frontier voxels (paper Eq. 2): free
     voxels in layers [floor_j, band_j1) with an unknown 6-neighbour (the band's top is not looked
-    past, so the unexplored space under the ceiling does not make every wall a frontier).
+    past, so the unexplored space under the ceiling does not make every wall a frontier). Loops run
+    with k innermost, the arrays' contiguous axis.
     """
     nx, ny, nz = tsdf.shape
-    explored = np.zeros((nx, nz), dtype=np.bool_)
-    obstacle = np.zeros((nx, nz), dtype=np.bool_)
-    frontier = np.zeros((nx, nz), dtype=np.int32)
-    for i in range(nx):
-        for k in range(nz):
-            if 0 <= floor_j < ny:
+    for i in range(i0, i1):
+        for k in range(k0, k1):
+            explored[i, k] = False
+            obstacle[i, k] = False
+            frontier[i, k] = 0
+        if 0 <= floor_j < ny:
+            for k in range(k0, k1):
                 if weight[i, floor_j, k] >= min_w and tsdf[i, floor_j, k] > 0.0:
                     explored[i, k] = True
+        if 1 <= floor_j <= ny:
             fj = floor_j - 1
-            if 0 <= fj < ny:
+            for k in range(k0, k1):
                 if weight[i, fj, k] >= min_w and tsdf[i, fj, k] <= 0.0:
                     explored[i, k] = True
-            for j in range(max(obs_j0, 0), min(obs_j1, ny)):
+        for j in range(max(obs_j0, 0), min(obs_j1, ny)):
+            for k in range(k0, k1):
                 if weight[i, j, k] >= min_w and tsdf[i, j, k] <= 0.0:
                     obstacle[i, k] = True
-                    break
-            count = 0
-            for j in range(max(floor_j, 0), min(band_j1, ny)):
+        for j in range(max(floor_j, 0), min(band_j1, ny)):
+            for k in range(k0, k1):
                 if weight[i, j, k] < min_w or tsdf[i, j, k] <= 0.0:
                     continue
-                unk = False
-                if i == 0 or weight[i - 1, j, k] < min_w:
-                    unk = True
-                elif i == nx - 1 or weight[i + 1, j, k] < min_w:
-                    unk = True
-                elif k == 0 or weight[i, j, k - 1] < min_w:
-                    unk = True
-                elif k == nz - 1 or weight[i, j, k + 1] < min_w:
-                    unk = True
-                elif j == 0 or weight[i, j - 1, k] < min_w:
-                    unk = True
-                elif j + 1 < band_j1 and (j + 1 >= ny or weight[i, j + 1, k] < min_w):
-                    unk = True
-                if unk:
-                    count += 1
-            frontier[i, k] = count
-    return explored, obstacle, frontier
+                if (
+                    i == 0 or weight[i - 1, j, k] < min_w
+                    or i == nx - 1 or weight[i + 1, j, k] < min_w
+                    or k == 0 or weight[i, j, k - 1] < min_w
+                    or k == nz - 1 or weight[i, j, k + 1] < min_w
+                    or j == 0 or weight[i, j - 1, k] < min_w
+                    or (j + 1 < band_j1 and (j + 1 >= ny or weight[i, j + 1, k] < min_w))
+                ):
+                    frontier[i, k] += 1
 
 
 # --------------------------------------------------------------------------------------------------
@@ -202,17 +197,21 @@ class VoxelMap:
         self.voxel = float(config.voxel_size_m)
         self.anchor = np.asarray(anchor, dtype=np.float64).reshape(3).copy()
         s = self.voxel
-        half = int(math.ceil(config.initial_half_extent_m / s))
-        lo = np.array([-half, int(math.floor(config.initial_height_min_m / s)), -half])
-        hi = np.array([half, int(math.ceil(config.initial_height_max_m / s)), half])
+        half = math.ceil(config.initial_half_extent_m / s)
+        lo = np.array([-half, math.floor(config.initial_height_min_m / s), -half])
+        hi = np.array([half, math.ceil(config.initial_height_max_m / s), half])
         self.offset = lo.astype(np.int64)
         shape = tuple(int(v) for v in hi - lo)
         self.tsdf = np.zeros(shape, dtype=np.float32)
         self.weight = np.zeros(shape, dtype=np.float32)
-        r = int(math.ceil(config.unknown_region_half_extent_m / s))
+        r = math.ceil(config.unknown_region_half_extent_m / s)
         self.region_lo = np.array([-r, 0, -r], dtype=np.int64)
-        self.region_hi = np.array([r, max(1, int(round(config.unknown_region_height_m / s))), r], dtype=np.int64)
+        self.region_hi = np.array([r, max(1, round(config.unknown_region_height_m / s)), r], dtype=np.int64)
         self.known_in_region = 0
+        # 2D column maps (explored, obstacle, frontier count), refreshed only where frames changed
+        self._columns: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._column_params: tuple[float, float, float] | None = None
+        self._dirty: list[tuple[int, int, int, int]] = []
 
     # --- indices ---------------------------------------------------------------------------------
     @property
@@ -233,7 +232,7 @@ class VoxelMap:
 
     def layer(self, height_m: float) -> int:
         """Array y index of the voxel layer containing ``height_m`` above the floor."""
-        return int(math.floor(height_m / self.voxel)) - int(self.offset[1])
+        return math.floor(height_m / self.voxel) - int(self.offset[1])
 
     # --- growth ----------------------------------------------------------------------------------
     def ensure_contains(self, lo_world: np.ndarray, hi_world: np.ndarray) -> bool:
@@ -244,7 +243,7 @@ class VoxelMap:
         cur_hi = self.offset + np.array(self.shape)
         if np.all(g_lo >= cur_lo) and np.all(g_hi <= cur_hi):
             return False
-        margin = int(math.ceil(self.config.grow_margin_m / self.voxel))
+        margin = math.ceil(self.config.grow_margin_m / self.voxel)
         new_lo = np.where(g_lo < cur_lo, g_lo - margin, cur_lo)
         new_hi = np.where(g_hi > cur_hi, g_hi + margin, cur_hi)
         shape = tuple(int(v) for v in new_hi - new_lo)
@@ -257,6 +256,8 @@ class VoxelMap:
         tsdf[a[0]:b[0], a[1]:b[1], a[2]:b[2]] = self.tsdf
         weight[a[0]:b[0], a[1]:b[1], a[2]:b[2]] = self.weight
         self.tsdf, self.weight, self.offset = tsdf, weight, new_lo.astype(np.int64)
+        self._columns = None  # re-derived in full at the next column_maps()
+        self._dirty = []
         return True
 
     def _region_array_box(self) -> np.ndarray:
@@ -277,7 +278,7 @@ class VoxelMap:
         rot = np.ascontiguousarray(t_world_cam[:3, :3], dtype=np.float64)
         trans = np.ascontiguousarray(t_world_cam[:3, 3], dtype=np.float64)
         h, w = depth.shape
-        stride = max(1, int(math.ceil(math.sqrt(h * w / 65536.0))))
+        stride = max(1, math.ceil(math.sqrt(h * w / 65536.0)))
         lo, hi, n = _depth_bounds(
             depth, stride, intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy, rot, trans,
             float(cfg.min_depth_m), float(cfg.max_depth_m),
@@ -309,6 +310,7 @@ class VoxelMap:
         a = np.maximum(self.world_to_global(lo) - self.offset, 0)
         b = np.minimum(self.world_to_global(hi) + 1 - self.offset, np.array(self.shape))
         box = np.array([a[0], b[0], a[1], b[1], a[2], b[2]], dtype=np.int64)
+        self._dirty.append((int(a[0]), int(b[0]), int(a[2]), int(b[2])))
         t_cam_world = np.linalg.inv(t_world_cam)
         cfg = self.config
         newly = _fuse_box(
@@ -347,14 +349,32 @@ class VoxelMap:
     def column_maps(
         self, obstacle_min_m: float, agent_height_m: float, band_height_m: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(explored, obstacle, frontier-count) floor grids (nx, nz) over the allocated x–z extent."""
+        """(explored, obstacle, frontier-count) floor grids (nx, nz) over the allocated x–z extent.
+
+        Kept between calls: only the columns of the boxes fused since the last call (plus one
+        voxel, for the frontier test's neighbours) are recomputed. Returns copies."""
+        params = (float(obstacle_min_m), float(agent_height_m), float(band_height_m))
+        nx, _, nz = self.shape
+        if self._columns is None or self._column_params != params:
+            self._columns = (
+                np.zeros((nx, nz), dtype=np.bool_), np.zeros((nx, nz), dtype=np.bool_), np.zeros((nx, nz), dtype=np.int32)
+            )
+            self._column_params = params
+            boxes = [(0, nx, 0, nz)]
+        else:
+            boxes = [(max(i0 - 1, 0), min(i1 + 1, nx), max(k0 - 1, 0), min(k1 + 1, nz)) for i0, i1, k0, k1 in self._dirty]
+        self._dirty = []
         floor_j = -int(self.offset[1])
         obs_j0 = self.layer(obstacle_min_m + 1e-6)
         obs_j1 = self.layer(agent_height_m - 1e-6) + 1
         band_j1 = self.layer(band_height_m - 1e-6) + 1
-        return _column_maps(
-            self.tsdf, self.weight, float(self.config.min_weight), floor_j, obs_j0, obs_j1, band_j1
-        )
+        explored, obstacle, frontier = self._columns
+        for i0, i1, k0, k1 in boxes:
+            _column_maps_box(
+                self.tsdf, self.weight, float(self.config.min_weight), floor_j, obs_j0, obs_j1, band_j1,
+                i0, i1, k0, k1, explored, obstacle, frontier,
+            )
+        return explored.copy(), obstacle.copy(), frontier.copy()
 
     @property
     def nbytes(self) -> int:
@@ -401,4 +421,5 @@ def fuse_naive(vmap: VoxelMap, depth: np.ndarray, intrinsics: CameraIntrinsics, 
     in_region = np.all((g >= vmap.region_lo) & (g < vmap.region_hi), axis=1)
     newly = int(np.count_nonzero(became & in_region))
     vmap.known_in_region += newly
+    vmap._columns = None  # the whole grid may have changed
     return newly

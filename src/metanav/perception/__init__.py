@@ -13,7 +13,7 @@ Registry (``PerceptionConfig.backend``):
 from __future__ import annotations
 
 import importlib
-from typing import Callable
+from collections.abc import Callable
 
 from metanav.perception.base import Perception
 from metanav.perception.config import PerceptionConfig
@@ -66,4 +66,4 @@ def build_perception(config: PerceptionConfig, categories: dict[int, str] | None
     return factory(config, categories)
 
 
-__all__ = ["Perception", "PerceptionConfig", "build_perception", "register_backend", "available_backends"]
+__all__ = ["Perception", "PerceptionConfig", "available_backends", "build_perception", "register_backend"]
