@@ -59,7 +59,7 @@ class NavMap:
         # the obstacle surface may lie anywhere in that blocked cell
         clearance = (ndimage.distance_transform_edt(self.free) - 0.5) * self.resolution
         navigable = clearance > self.agent_radius
-        labels, count = ndimage.label(navigable, structure=np.ones((3, 3)))
+        labels, count = ndimage.label(navigable)  # 4-connected, as fast marching propagates
         if count == 0:
             raise ValueError(f"house {house.seed} has no navigable space at agent radius {agent_radius_m} m")
         sizes = np.bincount(labels.ravel())[1:]

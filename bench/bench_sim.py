@@ -1,0 +1,159 @@
+"""Embedded simulator figures: render time per view (320², 640², 1280²), house build time, memory.
+
+Reference measured in the same run: a brute-force numpy ray–triangle intersection (Möller–Trumbore
+over every triangle, chunked) on the same house and camera, i.e. what rendering costs without
+Open3D's BVH. It is timed at a small image and reported per ray, so the comparison is rays/second.
+
+Run: ``.venv/bin/python bench/bench_sim.py`` (about a minute on 2 cores).
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+
+import numpy as np
+
+from metanav.config import load_config
+from metanav.envs.embedded import EmbeddedEnv
+from metanav.geometry import camera_to_world, quat_from_yaw
+from metanav.sim.episodes import make_episodes
+from metanav.sim.house import generate_house
+from metanav.sim.meshes import build_scene_mesh
+from metanav.sim.navigation import NavMap
+from metanav.sim.render import Renderer, camera_rays
+from metanav.types import Action, CameraIntrinsics
+
+SEEDS = (0, 1, 2)
+
+
+def rss_mb() -> float:
+    """Current resident set size (Linux /proc), in MB."""
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * resource.getpagesize() / 1e6
+
+
+def timed(fn, repeats: int) -> tuple[float, object]:
+    """Median wall time (ms) of ``repeats`` calls after one warm-up call."""
+    out = fn()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append((time.perf_counter() - t) * 1000)
+    return float(np.median(times)), out
+
+
+def numpy_raycast(vertices: np.ndarray, triangles: np.ndarray, rays: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Nearest hit parameter per ray by testing every triangle (Möller–Trumbore), the no-BVH baseline."""
+    v0, v1, v2 = (vertices[triangles[:, i]].astype(np.float64) for i in range(3))
+    e1, e2 = v1 - v0, v2 - v0
+    o, d = rays[:, :3].astype(np.float64), rays[:, 3:].astype(np.float64)
+    best = np.full(len(rays), np.inf)
+    for s in range(0, len(rays), chunk):
+        oc, dc = o[s:s + chunk, None, :], d[s:s + chunk, None, :]
+        p = np.cross(dc, e2[None])
+        det = np.einsum("rtk,tk->rt", p, e1)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        tv = oc - v0[None]
+        u = np.einsum("rtk,rtk->rt", tv, p) * inv
+        q = np.cross(tv, e1[None])
+        v = np.einsum("rk,rtk->rt", dc[:, 0], q) * inv
+        t = np.einsum("tk,rtk->rt", e2, q) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
+        best[s:s + chunk] = np.where(hit, t, np.inf).min(axis=1)
+    return best
+
+
+def main() -> None:
+    cfg = load_config("fast")
+    print("== house build (default settings), median over seeds", SEEDS)
+    rss_start = rss_mb()
+    rows = []
+    for seed in SEEDS:
+        t0 = time.perf_counter()
+        house = generate_house(seed, cfg.sim)
+        t1 = time.perf_counter()
+        mesh = build_scene_mesh(house)
+        t2 = time.perf_counter()
+        renderer = Renderer(house, mesh)
+        t3 = time.perf_counter()
+        nav = NavMap(house, cfg.sensor.agent_radius_m, cfg.sensor.agent_height_m, mesh=mesh)
+        t4 = time.perf_counter()
+        rows.append(((t1 - t0) * 1e3, (t2 - t1) * 1e3, (t3 - t2) * 1e3, (t4 - t3) * 1e3, house, mesh, nav))
+        print(f"  seed {seed}: {sum(not r.is_corridor for r in house.rooms)} rooms, {house.area_m2:.0f} m², "
+              f"{len(house.objects)} objects, {mesh.num_triangles} triangles, navmap {nav.shape[0]}x{nav.shape[1]}")
+    for i, name in enumerate(("generate_house", "build mesh", "ray-cast scene", "navmap")):
+        print(f"  {name:16s} {np.median([r[i] for r in rows]):8.1f} ms")
+    house, mesh, nav = rows[0][4], rows[0][5], rows[0][6]
+    print(f"  RSS {rss_start:.0f} MB before, {rss_mb():.0f} MB with {len(SEEDS)} houses built "
+          f"(~{(rss_mb() - rss_start) / len(SEEDS):.0f} MB per house incl. Open3D scenes)")
+    print(f"  mesh arrays {mesh.nbytes / 1e6:.2f} MB; navmap grids "
+          f"{(nav.navigable.nbytes + nav.free.nbytes + nav.clearance.nbytes + nav._nearest.nbytes) / 1e6:.2f} MB")
+
+    renderer = Renderer(house, mesh)
+    start = nav.snap(house.rooms[1].center)
+    t_wc = camera_to_world(start, quat_from_yaw(0.7), 1.5, -30.0)
+    print("\n== render one view (RGB + z-depth + instance ids), 120° HFOV, median of 5")
+    per_ray = {}
+    for size in (320, 640, 1280):
+        k = CameraIntrinsics.from_hfov(size, size, 120.0)
+        ms, _ = timed(lambda: renderer.render(t_wc, k, 10.0), 5)
+        cast_ms, _ = timed(lambda: renderer.cast(camera_rays(t_wc, k)), 5)
+        per_ray[size] = cast_ms / size**2
+        print(f"  {size:5d}²: {ms:7.1f} ms per view (ray cast alone {cast_ms:6.1f} ms, shading/ids {ms - cast_ms:6.1f} ms)")
+    k320 = CameraIntrinsics.from_hfov(320, 320, 120.0)
+    k1280 = CameraIntrinsics.from_hfov(1280, 1280, 120.0)
+    ms320, _ = timed(lambda: renderer.render(t_wc, k320, 10.0), 3)
+    ms1280, _ = timed(lambda: renderer.render(t_wc, k1280, 10.0), 2)
+    print(f"  one step's 3 views: 320² {3 * ms320:.0f} ms vs paper 1280² {3 * ms1280:.0f} ms "
+          f"({ms1280 / ms320:.1f}x) -> the embedded default is 320²")
+
+    print("\n== reference: brute-force numpy ray-triangle test (no BVH), same house and camera")
+    small = CameraIntrinsics.from_hfov(12, 12, 120.0)
+    rays = camera_rays(t_wc, small).reshape(-1, 6)
+    t = time.perf_counter()
+    ref = numpy_raycast(mesh.vertices, mesh.triangles, rays)
+    np_ms = (time.perf_counter() - t) * 1000
+    o3d_t = renderer.cast(rays)["t_hit"]
+    agree = np.allclose(np.where(np.isfinite(ref), ref, -1), np.where(np.isfinite(o3d_t), o3d_t, -1), atol=1e-3)
+    np_per_ray = np_ms / len(rays)
+    print(f"  numpy: {np_ms:.0f} ms for {len(rays)} rays = {np_per_ray * 1000:.1f} µs/ray "
+          f"(-> {np_per_ray * 320 * 320 / 1000:.1f} s for one 320² view); Open3D: {per_ray[320] * 1000:.3f} µs/ray; "
+          f"speed-up {np_per_ray / per_ray[320]:.0f}x; same depths: {agree}")
+
+    print("\n== navigation queries (house seed 0)")
+    pts = nav.navigable_points()
+    rng = np.random.default_rng(0)
+    pairs = [(pts[rng.integers(len(pts))], pts[rng.integers(len(pts))]) for _ in range(8)]
+    t = time.perf_counter()
+    for a, b in pairs:
+        nav._fields.clear()
+        nav.geodesic_distance(a, [b])
+    print(f"  geodesic (fresh FMM field over {nav.shape[0]}x{nav.shape[1]}): {(time.perf_counter() - t) / len(pairs) * 1e3:.1f} ms")
+    t = time.perf_counter()
+    for a, b in pairs:
+        nav.move_toward(a, b, 1.0)
+    print(f"  move_toward (cached field, path + string pulling): {(time.perf_counter() - t) / len(pairs) * 1e3:.1f} ms")
+
+    print("\n== environment step and episode generation (default settings)")
+    t = time.perf_counter()
+    eps = make_episodes("goat", 5, 0, cfg)
+    gen_s = time.perf_counter() - t
+    print(f"  make_episodes('goat', 5, seed 0): {gen_s:.2f} s (1 house, {sum(len(e.subtasks) for e in eps)} subtasks)")
+    env = EmbeddedEnv(cfg)
+    env.load_episode(eps[0])
+    goal = eps[0].subtasks[0].goals[0].view_points[0]
+    ms_obs, _ = timed(lambda: env.observe(first=False), 3)
+    ms_first, _ = timed(lambda: env.observe(first=True), 2)
+    t = time.perf_counter()
+    for _ in range(5):
+        env.execute(Action.move(goal))
+    ms_exec = (time.perf_counter() - t) / 5 * 1000
+    print(f"  observe: {ms_obs:.0f} ms (3 views), first step {ms_first:.0f} ms (7 views); execute incl. its 3 views {ms_exec:.0f} ms")
+    print(f"  RSS now {rss_mb():.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
