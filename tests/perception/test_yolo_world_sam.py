@@ -201,3 +201,22 @@ def test_weights_with_baked_classes_and_no_vocabulary() -> None:
     assert perception.vocabulary == ["mug", "plant"] and detector.classes is None
     with pytest.raises(ValueError, match="needs a vocabulary"):
         YoloWorldSamPerception.from_models(PerceptionConfig(), [], FakeDetector(), FakeSegmenter())
+
+
+def test_models_are_loaded_once_per_process(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The harness builds a perception per episode; the weights must not be reloaded each time."""
+    import metanav.perception.yolo_world_sam as mod
+
+    for name in ("yolo.pt", "sam.pt"):
+        (tmp_path / name).write_bytes(b"x")
+    cfg = PerceptionConfig(yolo_world_weights=str(tmp_path / "yolo.pt"), sam_weights=str(tmp_path / "sam.pt"),
+                           vocabulary=["chair", "sofa"])
+    detector, segmenter = FakeDetector(), FakeSegmenter()
+    detector.set_classes(["chair", "sofa"])
+    key = (str(tmp_path / "yolo.pt"), str(tmp_path / "sam.pt"), "cpu", ("chair", "sofa"))
+    monkeypatch.setattr(mod, "_MODELS", {key: (detector, segmenter)})
+    monkeypatch.setattr(mod, "check_clip_text_encoder", lambda: pytest.fail("cached models need no CLIP"))
+    monkeypatch.setattr(mod, "_import_ultralytics", lambda: pytest.fail("cached models need no import"))
+    perception = YoloWorldSamPerception(cfg)
+    assert perception.detector is detector and perception.vocabulary == ["chair", "sofa"]
+    assert [d.category for d in perception.detect(_obs())] == ["sofa"]

@@ -186,6 +186,10 @@ def check_clip_text_encoder() -> None:
         )
 
 
+# (yolo path, sam path, device, vocabulary) -> (detector, segmenter), for this process
+_MODELS: dict[tuple[str, str, str, tuple[str, ...]], tuple[Any, Any]] = {}
+
+
 def _config_of(config: Any) -> PerceptionConfig:
     """Accept the perception section or the whole run config (which has ``.perception``)."""
     return getattr(config, "perception", config)
@@ -199,12 +203,19 @@ class YoloWorldSamPerception:
         yolo_path = check_weights_file(cfg.yolo_world_weights, "yolo_world_weights", "yolov8x-worldv2.pt")
         sam_path = check_weights_file(cfg.sam_weights, "sam_weights", "sam_l.pt")
         vocabulary = build_vocabulary(cfg.vocabulary, categories, cfg.ignore_categories)
+        key = (str(yolo_path), str(sam_path), str(cfg.device), tuple(vocabulary))
+        cached = _MODELS.get(key)
+        if cached is not None:  # the harness builds a perception per episode: load the weights once
+            self._setup(cfg, [], *cached, vocabulary_set=list(vocabulary))
+            return
         if vocabulary:
             check_clip_text_encoder()
         ultralytics = _import_ultralytics()
         detector = ultralytics.YOLOWorld(str(yolo_path))
         segmenter = ultralytics.SAM(str(sam_path))
         self._setup(cfg, vocabulary, detector, segmenter)
+        _MODELS.clear()  # one model pair per process (a few GB of GPU memory each)
+        _MODELS[key] = (detector, segmenter)
 
     @classmethod
     def from_models(
@@ -216,13 +227,18 @@ class YoloWorldSamPerception:
         self._setup(cfg, build_vocabulary(vocabulary, None, cfg.ignore_categories), detector, segmenter)
         return self
 
-    def _setup(self, cfg: PerceptionConfig, vocabulary: list[str], detector: Any, segmenter: Any) -> None:
+    def _setup(
+        self, cfg: PerceptionConfig, vocabulary: list[str], detector: Any, segmenter: Any,
+        vocabulary_set: list[str] | None = None,
+    ) -> None:
         if not 0.0 <= float(cfg.min_confidence) <= 1.0:
             raise ValueError(f"perception.min_confidence must lie in [0, 1], got {cfg.min_confidence}")
         self.config = cfg
         self.detector = detector
         self.segmenter = segmenter
-        if vocabulary:
+        if vocabulary_set:  # a cached detector whose classes are already these
+            self.vocabulary = list(vocabulary_set)
+        elif vocabulary:
             detector.set_classes(list(vocabulary))
             self.vocabulary = list(vocabulary)
         else:
