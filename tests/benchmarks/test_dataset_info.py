@@ -80,3 +80,14 @@ def test_scene_files_check(capsys: pytest.CaptureFixture[str], tmp_path: Path) -
     assert code == 1 and (info["scenes_found"], info["scenes_with_semantics"]) == (1, 1)
     assert info["scenes_missing"] == ["hm3d/val/00002-FixtureScnB/FixtureScnB.basis.glb"]
     assert "FixtureScnB" in info["problem"]["problem"]
+
+
+def test_skipped_episodes_are_counted(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    split = tmp_path / "val_tiny"
+    shutil.copytree(FIXTURES / "goat" / "val_tiny", split)
+    data = read_json(split / "content" / "FixtureScnB.json")
+    data["goals"]["FixtureScnB.basis.glb_toilet"][0]["lang_desc"] = ""
+    data["episodes"][0]["tasks"] = [["toilet", "description", "toilet_9"]]
+    (split / "content" / "FixtureScnB.json").write_text(json.dumps(data))
+    code, info = _run(capsys, "--benchmark", "goat", str(split))
+    assert code == 0 and info["episodes"] == 2 and info["skipped_episodes"]["count"] == 1

@@ -231,3 +231,15 @@ def test_split_file_beside_content_stands_for_the_content(tmp_path: Path) -> Non
     shutil.copytree(FIXTURES, split)
     (split / "val_tiny.json").write_text(json.dumps({"episodes": []}))
     assert len(load_goat(split / "val_tiny.json")) == 3
+
+
+def test_episode_with_every_task_dropped_is_skipped_with_a_warning() -> None:
+    from metanav.benchmarks.errors import DatasetWarning
+
+    raw = _raw_a()
+    raw["episodes"][1]["tasks"] = [["sofa", "description", "sofa_5"]]  # 60 words: dropped
+    with pytest.warns(DatasetWarning, match="episode 1: every task dropped"):
+        episodes = parse_goat_content(raw, "x.json")
+    assert [e.episode_id for e in episodes] == ["0"]
+    raw["episodes"][1]["tasks"] = []
+    _expect(raw, "1", "episodes[1].tasks")

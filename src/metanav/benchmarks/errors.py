@@ -25,3 +25,8 @@ class DatasetFormatError(ValueError):
 
     def to_dict(self) -> dict[str, str | None]:
         return {"file": self.source, "episode": self.episode, "field": self.field, "problem": self.problem}
+
+
+class DatasetWarning(UserWarning):
+    """Something a loader skipped in a well-formed file (e.g. an episode whose every task was dropped
+    by the benchmark's own rules). ``metanav dataset-info`` counts these."""

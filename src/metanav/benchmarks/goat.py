@@ -15,7 +15,8 @@ Behaviour matches GOAT-Bench's own dataset class where it is defined:
   tasks accept the one instance named by ``object_id``; image tasks use ``image_goals[index]``;
 * description tasks whose ``lang_desc`` has more than 55 words (``split(" ")``) are dropped, as the
   official loader does; an empty ``lang_desc`` is dropped too (there is nothing to tell the agent) —
-  both are recorded in ``Episode.info["dropped_subtasks"]``, the rest keep their order;
+  both are recorded in ``Episode.info["dropped_subtasks"]``, the rest keep their order; an episode
+  left with no task is skipped with a :class:`~metanav.benchmarks.errors.DatasetWarning`;
 * when a key is absent the category is looked up by ``object_category`` like the official loader.
 
 Where the official code has accidents we do not copy them: children instances are added once (the
@@ -25,13 +26,14 @@ official loop re-extends a shared list per task), and a task naming a missing in
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from metanav.benchmarks.common import Fields, goal_key, is_json_file, json_files_in, read_json, scene_basename
-from metanav.benchmarks.errors import DatasetFormatError
+from metanav.benchmarks.errors import DatasetFormatError, DatasetWarning
 from metanav.types import Episode, GoalInstance, GoalType, ImageGoalCamera, Subtask
 
 BENCHMARK = "goat"
@@ -187,7 +189,7 @@ def _parse_task(
 
 def _parse_episode(
     f0: Fields, ep: Any, index: int, goals: dict[str, list[GoalInstance]], source: str
-) -> Episode:
+) -> Episode | None:
     path = f"episodes[{index}]"
     ep = f0.dict_(ep, path)
     f = f0.for_episode(ep.get("episode_id", index))
@@ -207,7 +209,12 @@ def _parse_episode(
         else:
             subtasks.append(sub)
     if not subtasks:
-        raise f.error(f"{path}.tasks", "no usable tasks")
+        if not dropped:
+            raise f.error(f"{path}.tasks", "no tasks")
+        reasons = ", ".join(sorted({str(d["reason"]) for d in dropped}))
+        warnings.warn(DatasetWarning(f"{source}: episode {episode_id}: every task dropped ({reasons}); episode skipped"),
+                      stacklevel=2)
+        return None
     info = {
         "source": source,
         "index_in_file": index,
@@ -225,7 +232,8 @@ def parse_goat_content(data: dict, source: str) -> list[Episode]:
     data = f.dict_(data, "<root>")
     episodes = f.list_(f.require(data, "episodes", ""), "episodes")
     goals = parse_goal_table(f, f.require(data, "goals", ""), "goals")
-    return [_parse_episode(f, ep, i, goals, str(source)) for i, ep in enumerate(episodes)]
+    parsed = (_parse_episode(f, ep, i, goals, str(source)) for i, ep in enumerate(episodes))
+    return [ep for ep in parsed if ep is not None]
 
 
 def goat_files(path: str | os.PathLike[str]) -> list[Path]:

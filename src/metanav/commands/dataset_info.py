@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import warnings
 from collections import Counter
 from typing import Any
 
-from metanav.benchmarks.errors import DatasetFormatError
+from metanav.benchmarks.errors import DatasetFormatError, DatasetWarning
 from metanav.types import Episode
 
 NAME = "dataset-info"
@@ -121,16 +122,21 @@ def dataset_info(
     info: dict[str, Any] = {"benchmark": benchmark, "path": str(path)}
     problems: list[dict[str, Any]] = []
     episodes: list[Episode] = []
-    try:
-        if benchmark == "eqa":
-            from metanav.benchmarks.aeqa import load_aeqa
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DatasetWarning)
+        try:
+            if benchmark == "eqa":
+                from metanav.benchmarks.aeqa import load_aeqa
 
-            info["files"] = 1
-            episodes = load_aeqa(path, subset=subset, poses=poses)
-        else:
-            episodes, info["files"], problems = _load_per_file(benchmark, path, split)
-    except (DatasetFormatError, FileNotFoundError) as exc:
-        problems.append(_problem(exc, str(path)))
+                info["files"] = 1
+                episodes = load_aeqa(path, subset=subset, poses=poses)
+            else:
+                episodes, info["files"], problems = _load_per_file(benchmark, path, split)
+        except (DatasetFormatError, FileNotFoundError) as exc:
+            problems.append(_problem(exc, str(path)))
+    skipped = [str(w.message) for w in caught if issubclass(w.category, DatasetWarning)]
+    if skipped:
+        info["skipped_episodes"] = {"count": len(skipped), "first": skipped[0]}
     info["scenes"] = len({e.scene_id for e in episodes})
     info["episodes"] = len(episodes)
     info.update(_question_counts(episodes) if benchmark == "eqa" else _navigation_counts(episodes))
