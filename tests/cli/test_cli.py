@@ -72,3 +72,19 @@ def test_compare_prints_side_by_side(capsys, tmp_path):
     assert (tmp_path / "cmp" / "compare.md").is_file() and (tmp_path / "cmp" / "compare_sr_spl.png").is_file()
     rc, _, err = _run(capsys, "compare", str(tmp_path / "nothing-here"))
     assert rc == 2 and "summary.json" in err
+
+
+def test_real_files_switch_to_habitat_and_fail_clearly_without_it(capsys, tmp_path, shared_benchmarks):
+    try:
+        import habitat_sim  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        pytest.skip("habitat-sim is installed: the real run would start")
+    data = shared_benchmarks / "goat_bench" / "val_unseen"
+    rc, _, err = _run(capsys, "eval", "--benchmark", "goat", "--data", str(data), "--episodes", "1",
+                      "--out", str(tmp_path / "real"))
+    assert rc == 2 and "habitat-sim" in err
+    assert not (tmp_path / "real").exists()
+    rc, _, err = _run(capsys, "eval", "--benchmark", "goat", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "r2"))
+    assert rc == 2 and "does not exist" in err

@@ -113,6 +113,16 @@ class Factory(Protocol):
 class DefaultFactory:
     """The real stack: embedded or habitat env, the configured reasoning backend, MetaNav agents."""
 
+    def preflight(self, config: MetaNavConfig) -> None:
+        """Fail before any episode runs when the chosen environment cannot be built here."""
+        if env_kind(config) == "habitat":
+            from metanav.envs.habitat import import_habitat_sim
+
+            try:
+                import_habitat_sim()
+            except ImportError as exc:
+                raise ConfigError(f"eval.env=habitat (real benchmark files) needs habitat-sim: {exc}") from exc
+
     def make_env(self, config: MetaNavConfig) -> Any:
         if env_kind(config) == "embedded":
             from metanav.envs.embedded import EmbeddedEnv
@@ -311,6 +321,10 @@ def run_evaluation(
     if len(set(keys)) != len(keys):
         dup = sorted({k for k in keys if keys.count(k) > 1})
         raise ConfigError(f"episode keys (scene|episode id) repeat: {dup[:5]}")
+    factory = factory or DefaultFactory()
+    preflight = getattr(factory, "preflight", None)
+    if callable(preflight):
+        preflight(config)
     rundir.prepare_run_dir(out, config)
     log_path = out / rundir.EPISODES_FILE
     finished = rundir.load_finished(log_path)
@@ -320,7 +334,7 @@ def run_evaluation(
     try:
         if pending:
             with open(log_path, "a", encoding="utf-8") as fh:
-                for dicts in _executor(config)(config, str(out), factory or DefaultFactory(), pending):
+                for dicts in _executor(config)(config, str(out), factory, pending):
                     recs = [SubtaskRecord.from_dict(d) for d in dicts]
                     rundir.append_episode(fh, recs)
                     finished[recs[0].episode_key] = recs
