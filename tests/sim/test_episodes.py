@@ -51,6 +51,8 @@ def test_goat_content_has_the_real_shape(goat_data, shared_benchmarks):
             goals = content["goals"][f"seed-00000_{task[0]}"]
             if task[1] != "object":
                 target = next(g for g in goals if g["object_id"] == task[2])
+                if task[1] == "description":  # the description tells this instance from the others
+                    assert [g["lang_desc"] for g in goals].count(target["lang_desc"]) == 1
                 if task[1] == "image":
                     assert 0 <= task[3] < len(target["image_goals"])
     kinds = {t[1] for e in content["episodes"] for t in e["tasks"]}

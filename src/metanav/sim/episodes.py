@@ -35,7 +35,7 @@ from metanav.benchmarks.aeqa import parse_aeqa
 from metanav.benchmarks.goat import parse_goat_content
 from metanav.benchmarks.ovon import parse_ovon
 from metanav.geometry import quat_from_yaw
-from metanav.sim.goals import ViewPoint, describe, image_goals, view_points
+from metanav.sim.goals import ViewPoint, distinct_descriptions, image_goals, view_points
 from metanav.sim.house import ObjectInstance, scene_id_for_seed
 from metanav.sim.world import World, world_for_config
 from metanav.types import Episode, ImageGoalCamera
@@ -111,6 +111,15 @@ class _Goals:
             )
         return self.world.cache[key]
 
+    def description(self, obj: ObjectInstance) -> tuple[str, bool]:
+        """(lang_desc, unique among the category's goal instances)."""
+        key = ("description", obj.instance_id, self._vp_params())
+        if key not in self.world.cache:
+            same = self.valid().get(obj.category, [obj])
+            for iid, value in distinct_descriptions(self.world, same).items():
+                self.world.cache[("description", iid, self._vp_params())] = value
+        return self.world.cache[key]
+
     def valid(self) -> dict[str, list[ObjectInstance]]:
         """Category → instances that have at least one view point (reachable goals)."""
         out: dict[str, list[ObjectInstance]] = {}
@@ -132,7 +141,7 @@ class _Goals:
                 for vp in self.view_points(obj)
             ],
             "children_object_categories": [],
-            "lang_desc": describe(self.world, obj),
+            "lang_desc": self.description(obj)[0],
         }
         if with_images:
             entry["image_goals"] = [
@@ -190,6 +199,8 @@ def goat_content(world: World, config: Any, num_episodes: int, rng: np.random.Ge
             obj = valid[cat][int(rng.integers(len(valid[cat])))]
             if kind == "image" and not goals.image_goals(obj):
                 kind = "description"
+            if kind == "description" and not goals.description(obj)[1]:
+                kind = "object"  # two instances would read the same: not a fair description goal
             task: list[Any] = [cat, kind, None if kind == "object" else obj.object_id]
             if kind == "image":
                 task.append(int(rng.integers(len(goals.image_goals(obj)))))

@@ -97,7 +97,7 @@ def _phrase(obj: ObjectInstance) -> str:
     return f"{size}{obj.color} {material} {obj.category}"
 
 
-def describe(world: World, obj: ObjectInstance, max_neighbours: int = 2) -> str:
+def describe(world: World, obj: ObjectInstance, max_neighbours: int = 2, radius_m: float = 2.5) -> str:
     """GOAT-style ``lang_desc``: attributes, support / companion, nearest neighbours and room."""
     house = world.house
     text = f"the {_phrase(obj)}"
@@ -111,12 +111,13 @@ def describe(world: World, obj: ObjectInstance, max_neighbours: int = 2) -> str:
     others.sort(key=lambda o: (float(np.linalg.norm(o.position - obj.position)), o.instance_id))
     near: list[str] = []
     for o in others:
-        if float(np.linalg.norm(o.position - obj.position)) > 2.5 or len(near) >= max_neighbours:
+        if float(np.linalg.norm(o.position - obj.position)) > radius_m or len(near) >= max_neighbours:
             break
         if o.category not in near:
             near.append(o.category)
     if near:
-        text += " near the " + " and the ".join(near)
+        names = [f"the {n}" for n in near]
+        text += " near " + (names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1])
     text += f" in the {house.rooms[obj.room_id].room_type}"
     return text[0].upper() + text[1:] + "."
 
@@ -170,3 +171,15 @@ def image_goals(world: World, obj: ObjectInstance, vps: list[ViewPoint], rng: np
             cam.frame_coverage, cam.object_coverage = frame_cov, obj_cov
             out.append(cam)
     return out
+
+
+def distinct_descriptions(world: World, objs: list[ObjectInstance]) -> dict[int, tuple[str, bool]]:
+    """Descriptions of the instances of one category, with more neighbours where two would read the
+    same; instance id → (text, unique). Only unique ones make fair description goals."""
+    texts = {o.instance_id: describe(world, o) for o in objs}
+    for neighbours, radius in ((4, 3.5),):
+        dup = [o for o in objs if list(texts.values()).count(texts[o.instance_id]) > 1]
+        for o in dup:
+            texts[o.instance_id] = describe(world, o, neighbours, radius)
+    values = list(texts.values())
+    return {iid: (t, values.count(t) == 1) for iid, t in texts.items()}

@@ -10,6 +10,8 @@ with the same intrinsics and ``T_world_cam`` lands on the mesh surface.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import open3d as o3d
 
@@ -30,19 +32,28 @@ def make_raycasting_scene(mesh: SceneMesh) -> o3d.t.geometry.RaycastingScene:
     return scene
 
 
-def camera_rays(t_world_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
-    """(H, W, 6) rays [origin, direction] with camera-frame direction z = 1 (t_hit = z-depth)."""
-    k = intrinsics
-    u = (np.arange(k.width, dtype=np.float64) - k.cx) / k.fx
-    v = (np.arange(k.height, dtype=np.float64) - k.cy) / k.fy
-    dirs = np.empty((k.height, k.width, 3))
+@lru_cache(maxsize=16)
+def _camera_directions(width: int, height: int, fx: float, fy: float, cx: float, cy: float) -> tuple[np.ndarray, np.ndarray]:
+    """Camera-frame ray directions (H, W, 3) with z = 1, and their lengths (H, W); cached per camera."""
+    u = (np.arange(width, dtype=np.float64) - cx) / fx
+    v = (np.arange(height, dtype=np.float64) - cy) / fy
+    dirs = np.empty((height, width, 3), dtype=np.float32)
     dirs[..., 0] = u[None, :]
     dirs[..., 1] = v[:, None]
     dirs[..., 2] = 1.0
-    world = dirs @ t_world_cam[:3, :3].T
+    dirs.setflags(write=False)
+    norms = np.linalg.norm(dirs, axis=-1)
+    norms.setflags(write=False)
+    return dirs, norms
+
+
+def camera_rays(t_world_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    """(H, W, 6) rays [origin, direction] with camera-frame direction z = 1 (t_hit = z-depth)."""
+    k = intrinsics
+    dirs, _ = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
     rays = np.empty((k.height, k.width, 6), dtype=np.float32)
     rays[..., :3] = t_world_cam[:3, 3]
-    rays[..., 3:] = world
+    rays[..., 3:] = dirs @ t_world_cam[:3, :3].T.astype(np.float32)
     return rays
 
 
@@ -71,23 +82,24 @@ class Renderer:
         rays = camera_rays(t_world_cam, intrinsics)
         hit = self.cast(rays)
         t = hit["t_hit"]
-        prim = hit["primitive_ids"].astype(np.int64)
         valid = np.isfinite(t)
-        prim_safe = np.where(valid, prim, 0)
+        prim = np.where(valid, hit["primitive_ids"], 0).astype(np.int64)
         depth = np.where(valid & (t <= max_depth_m), t, 0.0).astype(np.float32)
-        instance = np.where(valid, self.mesh.instance[prim_safe], 0).astype(np.int32)
-        rgb = self._shade(rays, hit["primitive_normals"], prim_safe, valid, t)
+        instance = np.where(valid, self.mesh.instance[prim], 0).astype(np.int32)
+        k = intrinsics
+        _, norms = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
+        rgb = self._shade(rays[..., 3:], norms, hit["primitive_normals"], prim, valid, t)
         return rgb, depth, instance
 
-    def _shade(self, rays: np.ndarray, normals: np.ndarray, prim: np.ndarray, valid: np.ndarray, t: np.ndarray) -> np.ndarray:
-        d = rays[..., 3:]
-        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        head = np.abs(np.einsum("hwc,hwc->hw", normals, d))  # headlight: faces turned away look darker
-        sun = np.abs(normals @ _LIGHT)
-        dist = np.where(valid, np.nan_to_num(t, posinf=0.0), 0.0) * np.linalg.norm(rays[..., 3:], axis=-1)
+    def _shade(self, dirs: np.ndarray, norms: np.ndarray, normals: np.ndarray, prim: np.ndarray,
+               valid: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Instance colour × (ambient + headlight + sun), dimmed slowly with distance."""
+        head = np.abs(np.einsum("hwc,hwc->hw", normals, dirs)) / norms  # faces turned away look darker
+        sun = np.abs(normals @ _LIGHT.astype(np.float32))
+        dist = np.where(valid, t, 0.0) * norms
         light = (0.3 + 0.45 * head + 0.25 * sun) / (1.0 + 0.02 * dist)
+        light[~valid] = 0.0
         rgb = self._tri_rgb[prim] * light[..., None]
-        rgb[~valid] = 0.0
         return np.clip(rgb, 0, 255).astype(np.uint8)
 
     def visible_fraction(self, eye: np.ndarray, points: np.ndarray, instance_id: int) -> float:
