@@ -424,17 +424,17 @@ def goal_text(instruction: Instruction, goal_detections: list[str] | None = None
 def objects_near_frontier(
     frontier: FrontierRegion, objects: list[MapObject], radius_m: float
 ) -> list[MapObject]:
-    """Map objects whose centroid lies within ``radius_m`` (floor distance) of the frontier's extent."""
+    """Map objects whose centroid lies within ``radius_m`` (floor distance) of the frontier's extent,
+    nearest first (ties by id)."""
+    if not objects:
+        return []
     lo = np.minimum(frontier.extent_min, frontier.extent_max)[[0, 2]]
     hi = np.maximum(frontier.extent_min, frontier.extent_max)[[0, 2]]
-    near: list[tuple[float, MapObject]] = []
-    for obj in objects:
-        p = np.asarray(obj.centroid, dtype=np.float64)[[0, 2]]
-        d = float(np.linalg.norm(p - np.clip(p, lo, hi)))
-        if d <= radius_m:
-            near.append((d, obj))
-    near.sort(key=lambda t: (t[0], t[1].object_id))
-    return [o for _, o in near]
+    pts = np.array([[o.centroid[0], o.centroid[2]] for o in objects], dtype=np.float64)
+    d = np.linalg.norm(pts - np.clip(pts, lo, hi), axis=1)
+    ids = np.array([o.object_id for o in objects])
+    order = np.lexsort((ids, d))
+    return [objects[i] for i in order if d[i] <= radius_m]
 
 
 def frontier_context(request: FrontierScoringRequest, radius_m: float) -> dict[int, list[MapObject]]:

@@ -7,7 +7,10 @@ deterministic (same array → same bytes), so requests with images hit the respo
 from __future__ import annotations
 
 import base64
+import hashlib
 import io
+import threading
+from collections import OrderedDict
 
 import numpy as np
 from PIL import Image
@@ -35,8 +38,31 @@ def to_uint8_rgb(image: np.ndarray) -> np.ndarray:
     raise ValueError(f"unsupported image dtype {arr.dtype}")
 
 
+_ENCODED: "OrderedDict[tuple, str]" = OrderedDict()
+_ENCODED_MAX = 256  # frontier views recur across replanning cycles; a cache hit must not re-encode
+_ENCODED_LOCK = threading.Lock()
+
+
 def encode_image(image: np.ndarray, size: int, fmt: str = "jpeg", quality: int = 90) -> str:
-    """A ``data:image/...;base64,`` URL of the image resized to ``size``×``size`` (area filter)."""
+    """A ``data:image/...;base64,`` URL of the image resized to ``size``×``size`` (area filter).
+
+    Memoized by a digest of the pixels: the same view is encoded once per process."""
+    arr = to_uint8_rgb(image)
+    key = (hashlib.sha1(arr.tobytes()).hexdigest(), arr.shape, int(size), fmt.lower(), int(quality))
+    with _ENCODED_LOCK:
+        hit = _ENCODED.get(key)
+        if hit is not None:
+            _ENCODED.move_to_end(key)
+            return hit
+    url = _encode(arr, size, fmt, quality)
+    with _ENCODED_LOCK:
+        _ENCODED[key] = url
+        while len(_ENCODED) > _ENCODED_MAX:
+            _ENCODED.popitem(last=False)
+    return url
+
+
+def _encode(image: np.ndarray, size: int, fmt: str, quality: int) -> str:
     if int(size) <= 0:
         raise ValueError(f"image size must be positive, got {size}")
     key = fmt.lower()
