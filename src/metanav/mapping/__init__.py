@@ -21,7 +21,8 @@ Public API (binding, see notes/interfaces.md)::
         .distances_from(start, points) -> np.ndarray         # geodesic metres to many points (inf = none)
         .nearest_navigable(point) -> np.ndarray | None        # closest navigable world point
         .is_navigable(point) -> bool
-        .explored / .obstacle / .navigable                   # (H, W) bool grids, origin_xz, resolution_m
+        .explored / .obstacle / .inflated / .navigable       # (nx, nz) bool grids [i along x, k along z]
+        .origin_xz, .resolution_m, .world_to_cell(p), .cell_to_world(i, k), .reachable_from(p)
     memory.snapshot() -> metanav.agent.base.MapSnapshot
     memory.timings_ms -> dict[str, float]             # last update: projection, fusion, frontiers,
                                                       # semantic, navmap, total (milliseconds)
@@ -30,8 +31,10 @@ Public API (binding, see notes/interfaces.md)::
     memory.frontier_context(region, radius_m=None) -> list[MapObject]  # objects near a frontier,
                                                       # nearest first (what lies around/behind it)
     memory.find_objects(category) -> list[MapObject]  # objects whose voted category matches
-    memory.free_voxels() / occupied_voxels() / unknown_voxels_in_region()  # (N, 3) world voxel centres
+    memory.free_voxels() / occupied_voxels() / unknown_voxels()  # (N, 3) world voxel centres
     memory.reset()                                    # forget everything (the "no spatial memory" ablation)
+    memory.unknown_history -> list[float]             # |V_unk| after each update
+    memory.voxels                                     # the VoxelMap (state(), voxel_centers(), column_maps())
 
 Everything heavy (numba kernels) is imported lazily, so ``import metanav.mapping`` (done by the
 config module) stays cheap.
