@@ -40,6 +40,7 @@ class FakeServer:
     requests: list[dict[str, Any]] = field(default_factory=list)
     headers: list[dict[str, str]] = field(default_factory=list)
     responder: Callable[[dict[str, Any]], str] | None = None
+    reject_json_mode: bool = False  # answer 400 to requests with response_format (old servers)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     @property
@@ -77,6 +78,8 @@ def _handler(server: FakeServer) -> type:
                 server.requests.append(body)
                 server.headers.append({k.lower(): v for k, v in self.headers.items()})
                 action = server.script.popleft() if server.script else ("auto",)
+                if server.reject_json_mode and "response_format" in body:
+                    action = ("status", 400)
             try:
                 self._act(action, body)
             except (BrokenPipeError, ConnectionResetError):

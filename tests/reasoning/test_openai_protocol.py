@@ -194,6 +194,18 @@ def test_client_errors_are_not_retried(fake_server, kit):
     assert res.status == "fallback" and fake_server.count == 1 and "401" in res.error
 
 
+def test_server_without_json_mode_is_handled(fake_server, kit):
+    req = scoring_request(kit, with_views=False)
+    fake_server.reject_json_mode = True
+    fake_server.responder = lambda body: "Scores:\n" + scores_json(req.frontier_ids, best=4)
+    backend = make_backend(fake_server)
+    first = backend.score_frontiers(req)
+    second = backend.score_frontiers(req)
+    assert first.best() == 4 and first.status == "repaired" and second.best() == 4
+    assert fake_server.count == 3  # one rejected request, then JSON mode stays off
+    assert "response_format" not in fake_server.requests[2]
+
+
 def test_unusable_answer_is_reasked_then_repaired(fake_server, kit):
     req = scoring_request(kit, with_views=False)
     fake_server.push(("ok", "I'm sorry, I can't help with that."), ("ok", scores_json(req.frontier_ids, best=3)))

@@ -153,6 +153,7 @@ class OpenAIBackend:
         self._rng = random.Random(config.seed)
         self._requests = 0
         self._tokens = 0
+        self._json_rejected = False  # set when the endpoint answers HTTP 400 to response_format
         self._cache = None if config.cache_mode == "off" else ResponseCache(config.cache_path, config.cache_mode)
         self._client = client
         if client is None:
@@ -208,7 +209,7 @@ class OpenAIBackend:
             "temperature": float(self.config.temperature),
             "max_tokens": int(self.config.max_completion_tokens),
         }
-        if json_mode and self.config.json_mode:
+        if json_mode and self.config.json_mode and not self._json_rejected:
             params["response_format"] = {"type": "json_object"}
         return params
 
@@ -232,6 +233,13 @@ class OpenAIBackend:
                 last = "HTTP 429 rate limited"
             except openai.APIStatusError as exc:
                 last = f"HTTP {exc.status_code}"
+                if exc.status_code == 400 and "response_format" in params:
+                    # some servers (older vLLM / llama.cpp builds) reject JSON mode: ask without it from
+                    # now on; the prompt still asks for JSON and the parser copes with prose around it
+                    log.warning("%s: endpoint rejected response_format (HTTP 400); continuing without JSON mode", kind)
+                    self._json_rejected = True
+                    params = {k: v for k, v in params.items() if k != "response_format"}
+                    continue
                 if exc.status_code < 500 and exc.status_code not in (408, 409):
                     raise TransportError(f"{kind}: endpoint refused the request ({last})") from None
                 hint = retry_after_s(getattr(exc.response, "headers", None))
