@@ -3,9 +3,9 @@ a side-by-side table of finished runs."""
 
 from __future__ import annotations
 
+import evalfakes as F
 import pytest
 
-import evalfakes as F
 from metanav.cli import main
 from metanav.config import load_config
 from metanav.evaluation.harness import run_evaluation

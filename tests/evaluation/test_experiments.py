@@ -3,9 +3,9 @@ table and the sensitivity plot; bad parameters fail before anything runs."""
 
 from __future__ import annotations
 
+import evalfakes as F
 import pytest
 
-import evalfakes as F
 from metanav.config import ConfigError, load_config
 from metanav.evaluation.experiments import parse_values, run_many, sweep_key, write_combined
 from metanav.viz.plots import plot_sensitivity

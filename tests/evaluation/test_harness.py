@@ -12,9 +12,9 @@ import textwrap
 import time
 from pathlib import Path
 
+import evalfakes as F
 import pytest
 
-import evalfakes as F
 from metanav.config import ConfigError, load_config
 from metanav.evaluation import rundir
 from metanav.evaluation.harness import run_evaluation
@@ -136,7 +136,7 @@ def test_resume_after_sigkill_mid_run(tmp_path):
     assert s["episodes"] == 8 and s["subtasks"] == 16
     reference = tmp_path / "ref"
     run_evaluation(_config(), reference, episodes=F.make_goat_episodes(8), factory=F.FakeFactory())
-    by_key = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))  # noqa: E731
+    by_key = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))
     assert by_key(_lines(out)) == by_key(_lines(reference))
 
 
@@ -144,7 +144,7 @@ def test_two_pool_workers_match_one(tmp_path):
     eps = F.make_goat_episodes(4)
     one = run_evaluation(_config(), tmp_path / "one", episodes=eps, factory=F.FakeFactory(detour=(5, 5)))
     two = run_evaluation(_config("eval.workers=2"), tmp_path / "two", episodes=eps, factory=F.FakeFactory(detour=(5, 5)))
-    order = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))  # noqa: E731
+    order = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))
     assert order(_lines(tmp_path / "one")) == order(_lines(tmp_path / "two"))
     assert one["success_rate"] == two["success_rate"] and one["spl"] == two["spl"]
 
@@ -154,5 +154,5 @@ def test_ray_executor_matches_one_worker(tmp_path):
     eps = F.make_goat_episodes(3)
     run_evaluation(_config(), tmp_path / "one", episodes=eps, factory=F.FakeFactory(detour=(2, 8)))
     run_evaluation(_config("eval.executor=ray", "eval.workers=2"), tmp_path / "ray", episodes=eps, factory=F.FakeFactory(detour=(2, 8)))
-    order = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))  # noqa: E731
+    order = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))
     assert order(_lines(tmp_path / "one")) == order(_lines(tmp_path / "ray"))

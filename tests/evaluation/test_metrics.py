@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import math
 
+import evalfakes as F
 import numpy as np
 import pytest
 
-import evalfakes as F
 from metanav.config import load_config
 from metanav.evaluation import metrics
 from metanav.evaluation.runner import run_episode

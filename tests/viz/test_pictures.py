@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+import evalfakes as F
 import numpy as np
 from PIL import Image
 
-import evalfakes as F
 from metanav.config import load_config
 from metanav.evaluation.runner import goal_points, run_episode
 from metanav.evaluation.summary import summarize
@@ -44,7 +44,7 @@ def test_topdown_map_draws_trajectory_goal_reflection(tmp_path):
 
 
 def test_episode_gif_has_changing_frames(tmp_path):
-    _, _, env, _, rec, records = _episode()
+    *_, env, _, rec, records = _episode()
     path = rec.write(tmp_path / "ep.gif", floor_plan=env.floor_plan())
     gif = Image.open(path)
     assert gif.n_frames == sum(r.steps + 1 for r in records)  # one frame per decision
@@ -58,7 +58,7 @@ def test_episode_gif_has_changing_frames(tmp_path):
 
 
 def test_report_plots(tmp_path):
-    config, episode, env, agent, _, records = _episode()
+    config, *_, records = _episode()
     s = summarize(records, config, "stand-in")
     s2 = dict(s, agent="other")
     _not_blank(plot_goal_types(s, tmp_path / "types.png"))

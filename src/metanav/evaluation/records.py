@@ -75,9 +75,9 @@ class SubtaskRecord:
         return data
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "SubtaskRecord":
+    def from_dict(cls, data: dict[str, Any]) -> SubtaskRecord:
         if not isinstance(data, dict):
-            raise ValueError(f"a subtask record must be a JSON object, got {type(data).__name__}")
+            raise TypeError(f"a subtask record must be a JSON object, got {type(data).__name__}")
         names = {f.name for f in fields(cls)}
         missing = [n for n in ("episode_key", "subtask_index", "num_subtasks") if n not in data]
         if missing:

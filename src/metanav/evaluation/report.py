@@ -13,7 +13,7 @@ from typing import Any
 
 from metanav.evaluation import rundir
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.summary import CALL_KEYS, LATENCY_KEYS, summarize
+from metanav.evaluation.summary import CALL_KEYS, summarize
 
 LATENCY_LABELS = {
     "projection": "Point cloud projection (D1)",

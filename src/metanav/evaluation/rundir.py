@@ -75,7 +75,7 @@ def check_run_dir(out_dir: Path, config: MetaNavConfig) -> None:
     if path.is_file():
         try:
             old = from_yaml(path.read_text())
-        except Exception as exc:  # noqa: BLE001 - OmegaConf raises several types; re-raised with context
+        except Exception as exc:
             raise ConfigError(f"{path} is not a MetaNav config this version can read: {exc}") from exc
         diffs = config_differences(old, config)
         if diffs:
