@@ -31,7 +31,7 @@ class SimConfig:
     narrow_door_prob: float = 0.2
     loop_door_prob: float = 0.35  # extra door between adjacent rooms: loops, not only a tree
     corridor_door_skip_prob: float = 0.15  # a room entered only through its neighbour (when still connected)
-    prior_violation_prob: float = 0.15  # per room, one object outside its usual room: priors usually hold
+    prior_violation_prob: float = 0.3  # per room, one object outside its usual room: priors usually hold (~98%)
     navmap_resolution_m: float = 0.05  # grid cell of the navigable map: 5 cm keeps narrow doors open
     # Episodes (metanav.sim.episodes)
     episodes_per_house: int = 5  # GOAT-Bench has 10 per scene; 5 spreads a small run over more houses
