@@ -105,7 +105,8 @@ class SizingFactory(DefaultFactory):
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     logging.getLogger("metanav").setLevel(logging.ERROR)  # the stand-in answers make every call fall back
-    benchmark = argv[0] if argv else "goat"
+    # bench/run_all.py passes its own arguments (script names) through: only a benchmark name counts
+    benchmark = next((a for a in argv if a in ("goat", "ovon", "eqa")), "goat")
     cfg = load_config("fast", "metanav", [
         f"eval.benchmark={benchmark}", "eval.episodes=1", "eval.progress=false", "eval.pictures=0", "eval.videos=0",
         "agent.max_steps=25", "sim.goat_min_subtasks=3", "sim.goat_max_subtasks=3",
