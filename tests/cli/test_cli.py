@@ -60,7 +60,7 @@ def test_sweep_and_ablate_bad_input(capsys, tmp_path):
 
 
 def test_compare_prints_side_by_side(capsys, tmp_path):
-    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.bootstrap_samples=50"]
+    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=50"]
     eps = F.make_goat_episodes(3)
     run_evaluation(load_config("fast", "metanav", flags), tmp_path / "good", episodes=eps, factory=F.FakeFactory(), label="straight")
     run_evaluation(load_config("fast", "metanav", flags), tmp_path / "bad", episodes=eps,

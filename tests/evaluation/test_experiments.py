@@ -28,7 +28,7 @@ def test_run_many_shares_episodes_and_writes_combined_report(tmp_path, monkeypat
     import metanav.evaluation.experiments as ex
 
     monkeypatch.setattr(ex, "load_episodes", lambda config: F.make_goat_episodes(3))
-    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.bootstrap_samples=50"]
+    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=50"]
     items = [(f"replan_interval={v}", load_config("fast", "metanav", [*flags, f"planner.replan_interval={v}"]),
               tmp_path / f"replan_interval={v}") for v in (1, 3)]
     summaries = run_many(items, factory=F.FakeFactory())

@@ -25,7 +25,7 @@ VOLATILE = ("wall_s", "model_ms")
 
 def _config(*extra: str):
     return load_config("fast", "metanav", ["eval.progress=false", "eval.videos=0", "eval.pictures=0",
-                                           "eval.bootstrap_samples=100", *extra])
+                                           "eval.plots=false", "eval.bootstrap_samples=100", *extra])
 
 
 def _lines(out: Path) -> list[dict]:
@@ -43,9 +43,12 @@ class ExplodingFactory(F.FakeFactory):
 
 def test_run_writes_folder_and_summary(tmp_path):
     out = tmp_path / "run"
-    s = run_evaluation(_config(), out, episodes=F.make_goat_episodes(3), factory=F.FakeFactory(detour=(9, 1)))
-    for name in ("config.yaml", "episodes.jsonl", "summary.json", "report.md"):
+    s = run_evaluation(_config("eval.plots=true", "eval.pictures=1", "eval.videos=1"), out,
+                       episodes=F.make_goat_episodes(3), factory=F.FakeFactory(detour=(9, 1)))
+    for name in ("config.yaml", "episodes.jsonl", "summary.json", "report.md", "pictures/calls_per_episode.png",
+                 "pictures/sr_spl_by_goal_type.png", "pictures/0000_room_0_map.png", "pictures/0000_room_0.gif"):
         assert (out / name).is_file(), name
+    assert not (out / "pictures" / "0001_room_1_map.png").exists()  # eval.pictures=1: the first episode only
     assert len(_lines(out)) == 6
     on_disk = json.loads((out / "summary.json").read_text())
     assert on_disk["episodes"] == 3 and on_disk["subtasks"] == 6 and on_disk["benchmark"] == "goat"

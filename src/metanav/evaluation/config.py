@@ -11,7 +11,9 @@ from dataclasses import dataclass
 
 # Keys under ``eval`` that never change the episode records (a resumed run may use other values;
 # the bootstrap settings only change how the summary is computed, and it is recomputed on resume).
-RUNTIME_ONLY_KEYS = ("workers", "executor", "progress", "videos", "pictures", "bootstrap_samples", "ci_level")
+RUNTIME_ONLY_KEYS = (
+    "workers", "executor", "progress", "videos", "pictures", "plots", "bootstrap_samples", "ci_level",
+)
 
 
 @dataclass
@@ -43,4 +45,5 @@ class EvalConfig:
     # (egocentric view beside the map) for the first ``videos`` episodes; GIFs cost ~1 s each.
     pictures: int = -1
     videos: int = 1
+    plots: bool = True  # report plots (SR/SPL by goal type, calls by kind); ~1 s each with matplotlib
     progress: bool = True  # tqdm progress bar on stderr

@@ -158,11 +158,12 @@ def write_outputs(out_dir: Path, config: Any, records: list[SubtaskRecord], labe
     pictures: list[str] = []
     pics = out_dir / rundir.PICTURES_DIR
     pics.mkdir(exist_ok=True)
-    if summary["per_goal_type"] and summary["benchmark"] != "eqa":
-        plot_goal_types(summary, pics / "sr_spl_by_goal_type.png")
-        pictures.append(f"{rundir.PICTURES_DIR}/sr_spl_by_goal_type.png")
-    plot_calls({label: summary}, pics / "calls_per_episode.png")
-    pictures.append(f"{rundir.PICTURES_DIR}/calls_per_episode.png")
+    if bool(getattr(config.eval, "plots", True)):
+        if summary["per_goal_type"] and summary["benchmark"] != "eqa":
+            plot_goal_types(summary, pics / "sr_spl_by_goal_type.png")
+            pictures.append(f"{rundir.PICTURES_DIR}/sr_spl_by_goal_type.png")
+        plot_calls({label: summary}, pics / "calls_per_episode.png")
+        pictures.append(f"{rundir.PICTURES_DIR}/calls_per_episode.png")
     maps = sorted(p.name for p in pics.glob("*_map.png"))[:6]
     gifs = sorted(p.name for p in pics.glob("*.gif"))[:2]
     pictures += [f"{rundir.PICTURES_DIR}/{n}" for n in maps + gifs]
