@@ -62,14 +62,15 @@ IMAGE_GOAL_UUID = "metanav_image_goal"
 _HABITAT_CAM_TO_CV = np.diag([1.0, -1.0, -1.0])
 
 
-def import_habitat_sim() -> Any:
-    """``habitat_sim`` (and numpy-quaternion, which it uses for rotations), or a clear ImportError."""
+def import_habitat_sim() -> tuple[Any, Any]:
+    """``habitat_sim`` and numpy-quaternion's ``quaternion`` (habitat-sim's rotation type), or a clear
+    ImportError with the install command."""
     try:
         import habitat_sim
-        import quaternion  # noqa: F401  (numpy-quaternion: habitat-sim's rotation type)
+        import quaternion  # numpy-quaternion, a dependency of habitat-sim
     except ImportError as exc:
         raise ImportError(HABITAT_INSTALL_HINT) from exc
-    return habitat_sim
+    return habitat_sim, quaternion
 
 
 # --------------------------------------------------------------------------------------------------
@@ -272,10 +273,7 @@ class HabitatEnv:
     """:class:`~metanav.envs.base.Environment` over habitat-sim and HM3D (``config.habitat``, ``config.sensor``)."""
 
     def __init__(self, config: Any) -> None:
-        self._hs = import_habitat_sim()
-        import quaternion
-
-        self._quaternion = quaternion
+        self._hs, self._quaternion = import_habitat_sim()
         self.config = config
         self.sensor: SensorConfig = config.sensor
         self.hcfg = config.habitat
@@ -488,7 +486,8 @@ class HabitatEnv:
                               sensor_states={**state.sensor_states, spec.uuid: pose}),
                 infer_sensor_states=False,
             )
-            sensor = sim._sensors[spec.uuid]
+            get_sensor = getattr(sim, "get_sensor", None)  # habitat-sim > 0.3.4; before: the _sensors dict
+            sensor = get_sensor(spec.uuid) if get_sensor is not None else sim._sensors[spec.uuid]
             sensor.draw_observation()
             image = rgb_of(sensor.get_observation())
         finally:
@@ -497,11 +496,18 @@ class HabitatEnv:
         return image
 
     def _remove_sensor(self, uuid: str) -> None:
+        """Undo ``add_sensor``: ``Simulator.remove_sensor`` where it exists (after 0.3.4), else what
+        habitat-lab's instance-image-goal sensor does on 0.3.x."""
         sim, agent = self._sim, self._sim.get_agent(0)
-        factory = getattr(getattr(self._hs, "bindings", None), "SensorFactory", None) or self._hs.SensorFactory
-        sim._sensors.pop(uuid, None)
-        factory.delete_subtree_sensor(agent.scene_node, uuid)
-        agent._sensors.pop(uuid, None)
+        if hasattr(sim, "remove_sensor"):
+            sim.remove_sensor(uuid)
+        else:
+            factory = getattr(getattr(self._hs, "bindings", None), "SensorFactory", None) or self._hs.SensorFactory
+            if uuid in sim._sensors:
+                del sim._sensors[uuid]
+            factory.delete_subtree_sensor(agent.scene_node, uuid)
+            if uuid in agent._sensors:
+                del agent._sensors[uuid]
         agent.agent_config.sensor_specifications = [
             s for s in agent.agent_config.sensor_specifications if s.uuid != uuid
         ]
