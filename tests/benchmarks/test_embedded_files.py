@@ -19,7 +19,7 @@ from metanav.benchmarks.ovon import load_ovon
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "benchmarks"
 
 
-@pytest.mark.parametrize("benchmark", ["goat", "ovon"])
+@pytest.mark.parametrize("benchmark", ["goat", "ovon", "eqa"])
 def test_written_embedded_episodes_load_like_the_generated_ones(benchmark: str, tmp_path: Path) -> None:
     episodes_mod = pytest.importorskip("metanav.sim.episodes")
     from metanav.config import load_config
@@ -27,13 +27,16 @@ def test_written_embedded_episodes_load_like_the_generated_ones(benchmark: str, 
     cfg = load_config("fast")
     episodes_mod.write_benchmark(benchmark, 2, 3, cfg, tmp_path)
     made = episodes_mod.make_episodes(benchmark, 2, 3, cfg)
-    loaded = load_goat(tmp_path) if benchmark == "goat" else load_ovon(tmp_path)
+    loaded = {"goat": load_goat, "ovon": load_ovon, "eqa": load_aeqa}[benchmark](tmp_path)
     assert [(e.scene_id, e.episode_id) for e in loaded] == [(e.scene_id, e.episode_id) for e in made]
     assert all(e.scene_id.startswith("embedded/seed-") for e in loaded)
     for a, b in zip(loaded, made):
         np.testing.assert_allclose(a.start.position, b.start.position)
         assert [s.goal_type for s in a.subtasks] == [s.goal_type for s in b.subtasks]
         assert [[g.object_id for g in s.goals] for s in a.subtasks] == [[g.object_id for g in s.goals] for s in b.subtasks]
+    if benchmark == "eqa":  # the embedded extension: a finite human-like path length for LLM-SPL
+        assert [e.reference_path_length for e in loaded] == [e.reference_path_length for e in made]
+        assert all(e.reference_path_length is not None and e.reference_path_length >= 0 for e in loaded)
     if benchmark == "ovon":
         assert {e.info["split"] for e in loaded} <= {"val_seen", "val_seen_synonyms", "val_unseen"}
 
