@@ -46,6 +46,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, FileNotFoundError, ValueError) as exc:
         print(f"metanav {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except ImportError as exc:
+        # an optional extra (habitat-sim, ultralytics, ray) is missing: its message says how to get it
+        print(f"metanav {args.command}: missing optional dependency: {exc}", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":
