@@ -106,8 +106,7 @@ class _Goals:
         if key not in self.world.cache:
             rng = np.random.default_rng([self.world.house.seed, obj.instance_id, 0x1A6])
             self.world.cache[key] = image_goals(
-                self.world, obj, self.view_points(obj), rng, s.image_goal_size,
-                (s.image_goal_hfov_min_deg, s.image_goal_hfov_max_deg),
+                self.world, obj, rng, s.image_goal_size, (s.image_goal_hfov_min_deg, s.image_goal_hfov_max_deg)
             )
         return self.world.cache[key]
 

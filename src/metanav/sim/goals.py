@@ -5,8 +5,8 @@
   the object unoccluded; ``iou`` is the share of sample points on the object that are visible.
 * **Descriptions** (GOAT ``lang_desc``): attributes (size, colour, material), what it stands on or
   beside, its nearest neighbours and its room, so that "which one" can be told apart.
-* **Image goals** (GOAT ``image_goals``): cameras near a view point looking at the object, kept when
-  the object fills enough of the frame and is mostly unoccluded (``frame_coverage``,
+* **Image goals** (GOAT ``image_goals``): cameras a few object sizes away looking at the object, kept when the
+  object fills a fair part of the frame and is mostly unoccluded (``frame_coverage``,
   ``object_coverage`` as in the real files).
 """
 
@@ -154,21 +154,35 @@ def render_image_goal(world: World, cam: ImageGoalCamera, max_depth_m: float = 2
     return rgb, inst
 
 
-def image_goals(world: World, obj: ObjectInstance, vps: list[ViewPoint], rng: np.random.Generator, size: int,
-                hfov_range: tuple[float, float], count: int = 3) -> list[ImageGoalCamera]:
+def image_goals(world: World, obj: ObjectInstance, rng: np.random.Generator, size: int,
+                hfov_range: tuple[float, float], count: int = 3, min_frame: float = 0.01,
+                max_frame: float = 0.6, min_object: float = 0.5) -> list[ImageGoalCamera]:
+    """Cameras a few object sizes away (0.8–2 m for a cup, up to ~4 m for a bed: GOAT's image goals
+    show the object in context), 1.0–1.6 m high, looking at it; kept when the object covers
+    ``min_frame`` to ``max_frame`` of the picture and at least ``min_object`` of it is unoccluded."""
     samples = object_samples(world, obj)
+    if len(samples) == 0:
+        return []
+    pts = world.navmap.navigable_points()
+    extent = float(np.linalg.norm(obj.dims[[0, 2]])) / 2
+    dist = np.linalg.norm(pts[:, [0, 2]] - obj.position[[0, 2]], axis=1)
+    near, far = max(0.8, 2.0 * extent), max(2.0, 4.0 * extent)
+    pts = pts[(dist >= near + extent) & (dist <= far + extent)]
+    if len(pts) == 0:
+        return []
+    pts = pts[rng.permutation(len(pts))[:48]]
+    eyes = pts + np.stack([np.zeros(len(pts)), rng.uniform(1.0, 1.6, len(pts)), np.zeros(len(pts))], axis=1)
+    frac = _visible_fractions(world, eyes, samples, obj.instance_id)
     out: list[ImageGoalCamera] = []
-    for vp in vps[: count * 2]:
-        if len(out) >= count:
+    for i in np.argsort(-frac, kind="stable"):
+        if len(out) >= count or frac[i] < min_object:
             break
-        eye = vp.position + np.array([0.0, float(rng.uniform(1.0, 1.6)), 0.0])
         hfov = float(rng.uniform(*hfov_range))
-        cam = ImageGoalCamera(eye, look_at_rotation(eye, obj.position), hfov, size, size)
+        cam = ImageGoalCamera(eyes[i], look_at_rotation(eyes[i], obj.position), hfov, size, size)
         _, inst = render_image_goal(world, cam)
         frame_cov = float(np.mean(inst == obj.instance_id))
-        obj_cov = float(_visible_fractions(world, eye[None, :], samples, obj.instance_id)[0])
-        if frame_cov >= 0.01 and obj_cov >= 0.25:
-            cam.frame_coverage, cam.object_coverage = frame_cov, obj_cov
+        if min_frame <= frame_cov <= max_frame:
+            cam.frame_coverage, cam.object_coverage = frame_cov, float(frac[i])
             out.append(cam)
     return out
 

@@ -70,6 +70,9 @@ def unit_primitive(shape: str) -> tuple[np.ndarray, np.ndarray]:
         side = np.concatenate([np.stack([idx, nxt, idx + n], 1), np.stack([nxt, nxt + n, idx + n], 1)])
         caps = np.concatenate([np.stack([np.full(n, 2 * n), nxt, idx], 1), np.stack([np.full(n, 2 * n + 1), idx + n, nxt + n], 1)])
         return v, np.concatenate([side, caps]).astype(np.int32)
+    if shape == "zcyl":  # a disc facing forward (clock faces, washer doors, speaker cones)
+        v, f = unit_primitive("cyl")
+        return v[:, [0, 2, 1]].copy(), f[:, ::-1].copy()
     if shape == "cone":  # a truncated cone (lamp shades, bowls): bottom radius 0.5, top radius 0.3
         v = np.concatenate([ring + [0, -0.5, 0], ring * 0.6 + [0, 0.5, 0], [[0, -0.5, 0], [0, 0.5, 0]]])
         side = np.concatenate([np.stack([idx, nxt, idx + n], 1), np.stack([nxt, nxt + n, idx + n], 1)])

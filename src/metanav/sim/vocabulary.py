@@ -15,7 +15,7 @@ from importlib import resources
 from typing import Any
 
 PLACEMENTS = ("wall", "free", "mounted", "surface")
-SHAPES = ("box", "cyl", "sph", "cone")
+SHAPES = ("box", "cyl", "zcyl", "sph", "cone")
 ROLES = ("p", "s", "a", "d", "g")
 
 
