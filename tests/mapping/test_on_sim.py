@@ -106,7 +106,9 @@ def test_objects_match_true_instances(sim_walk):
         assert same, f"map object of a category not in the house: {o.category}"
         best = min(same, key=lambda t: np.linalg.norm(t.position - o.centroid))
         if o.num_detections >= 2:
-            assert np.linalg.norm((best.position - o.centroid)[[0, 2]]) < 0.6, o.description
+            # a partly seen object is centred on its seen part: inside the true box (+0.3 m)
+            lo, hi = best.aabb.lo - 0.3, best.aabb.hi + 0.3
+            assert np.all((o.centroid >= lo) & (o.centroid <= hi)), o.description
             matched[best.instance_id] = matched.get(best.instance_id, 0) + 1
     # one map object per true instance (well-observed ones): duplicates are rare
     dup = sum(1 for n in matched.values() if n > 1)

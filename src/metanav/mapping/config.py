@@ -45,7 +45,7 @@ class MappingConfig:
     # --- object-centric semantic map -------------------------------------------------------------
     object_voxel_m: float = 0.05  # resolution of the object point sets (finer than the TSDF)
     max_points_per_detection: int = 3000  # mask pixels back-projected per detection (strided)
-    max_points_per_object: int = 6000  # voxel-downsampled points kept per object
+    max_points_per_object: int = 3000  # voxel-downsampled points kept per object (≈ 7.5 m² of surface)
     min_object_points: int = 15  # proposals with fewer valid depth points are dropped
     # Association score = overlap weight · 3D overlap + (1 − it) · colour-histogram similarity; a
     # proposal joins the best object scoring ≥ association_threshold whose centroid lies within

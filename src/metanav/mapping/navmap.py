@@ -6,7 +6,7 @@ Floor cells (x, z) share the voxel grid's resolution and origin. A cell is
   voxel seen occupied) or the agent stood on it;
 * an **obstacle** when an occupied voxel lies between ``obstacle_min_height_m`` and the agent height;
 * **navigable** when explored and farther than the agent radius from every obstacle (obstacles are
-  inflated by a disc of the agent radius), plus the agent's own footprint.
+  inflated by a disc of the agent radius plus half a cell), plus the agent's own footprint.
 
 Paths are shortest 8-connected paths over navigable cells (scikit-image's ``MCP_Geometric``, i.e.
 Dijkstra with √2 diagonals); unknown cells can be allowed at a higher cost for optimistic planning.
@@ -60,7 +60,11 @@ class NavigableMap:
             self._stamp(foot, i, k, fp_disk)
         explored |= foot
         self.explored = explored
-        self.inflated = ndimage.binary_dilation(self.obstacle, structure=disk(agent_radius_m / resolution_m))
+        # an obstacle may sit anywhere in its cell: inflate by the radius plus half a cell, so a gap
+        # the agent cannot pass (a 0.35 m slot between a bed and a dresser) never reads navigable
+        self.inflated = ndimage.binary_dilation(
+            self.obstacle, structure=disk((agent_radius_m + 0.5 * resolution_m) / resolution_m)
+        )
         self.navigable = (explored & ~self.inflated) | (foot & ~self.obstacle)
         self._costs_cache: dict[tuple[tuple[int, int], bool], tuple[MCP_Geometric, np.ndarray]] = {}
         self._nearest_idx: np.ndarray | None = None

@@ -9,7 +9,8 @@ the masked pixels.
 
 Association (proximity AND appearance): a proposal is compared with every object whose centroid is
 within ``association_distance_m`` plus both half sizes. Spatial agreement is the larger of (a) the
-fraction of proposal points within 1.5 object voxels of the object's points (KD-tree) and (b) the
+fraction of proposal points with an object point in their 3×3×3 voxel neighbourhood (sorted packed
+voxel keys + binary search, no tree to rebuild after each merge) and (b) the
 3D IoU of the bounding boxes; visual agreement is histogram intersection. The score
 ``w·spatial + (1−w)·visual`` (minus 0.15 when the categories differ) must reach
 ``association_threshold`` and the colours must agree at least ``min_visual_similarity``; the best
@@ -28,7 +29,6 @@ import colorsys
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from metanav.mapping.config import MappingConfig
 from metanav.mapping.frontiers import downscale
@@ -109,6 +109,7 @@ class Proposal:
     category: str
     confidence: float
     points: np.ndarray  # (N, 3) voxel-downsampled world points
+    keys: np.ndarray  # (N,) sorted packed voxel keys of ``points``
     histogram: np.ndarray
     mean_color: tuple[int, int, int]
     crop: np.ndarray | None
@@ -133,10 +134,34 @@ def _unpack(packed: np.ndarray) -> np.ndarray:
     return np.stack([(packed >> 42) & mask, (packed >> 21) & mask, packed & mask], axis=1) - _KEY_BIAS
 
 
+def voxel_keys(points: np.ndarray, voxel: float) -> np.ndarray:
+    """Sorted packed keys of the distinct ``voxel``-sized cells the points fall into."""
+    return np.unique(_pack(np.floor(points / voxel)))
+
+
+def keys_to_points(keys: np.ndarray, voxel: float) -> np.ndarray:
+    return (_unpack(keys) + 0.5) * voxel
+
+
 def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
     """Centres of the distinct ``voxel``-sized cells the points fall into."""
-    packed = np.unique(_pack(np.floor(points / voxel)))
-    return (_unpack(packed) + 0.5) * voxel
+    return keys_to_points(voxel_keys(points, voxel), voxel)
+
+
+# packed-key offsets of the 27 cells of a 3×3×3 neighbourhood (fields never borrow: keys are biased)
+_NEIGHBOUR_OFFSETS = np.array(
+    [(dx << 42) + (dy << 21) + dz for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], dtype=np.int64
+)
+
+
+def neighbourhood_overlap(probe: np.ndarray, keys: np.ndarray) -> float:
+    """Fraction of ``probe`` keys with a key of the sorted ``keys`` in their 3×3×3 neighbourhood."""
+    if len(probe) == 0 or len(keys) == 0:
+        return 0.0
+    cand = (probe[:, None] + _NEIGHBOUR_OFFSETS[None, :]).ravel()
+    pos = np.minimum(np.searchsorted(keys, cand), len(keys) - 1)
+    hit = (keys[pos] == cand).reshape(len(probe), -1).any(axis=1)
+    return float(hit.mean())
 
 
 def _largest_depth_segment(depths: np.ndarray) -> np.ndarray:
@@ -179,7 +204,8 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
     k = obs.intrinsics
     cam = np.stack([(xs - k.cx) / k.fx * d, (ys - k.cy) / k.fy * d, d], axis=1)
     world = cam @ obs.camera_pose[:3, :3].T + obs.camera_pose[:3, 3]
-    points = voxel_downsample(world, config.object_voxel_m)
+    keys = voxel_keys(world, config.object_voxel_m)
+    points = keys_to_points(keys, config.object_voxel_m)
     pixels = obs.rgb[ys[:: max(1, len(ys) // 800)], xs[:: max(1, len(xs) // 800)]]  # ≤ ~800 for colour
     mean = tuple(int(c) for c in pixels.mean(axis=0).round())
     h, w = obs.depth.shape
@@ -192,6 +218,7 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
         category=det.category,
         confidence=float(det.confidence),
         points=points,
+        keys=keys,
         histogram=color_histogram(pixels),
         mean_color=mean,  # type: ignore[arg-type]
         crop=downscale(crop, config.best_view_size),
@@ -209,6 +236,7 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
 class _Object:
     object_id: int
     points: np.ndarray
+    keys: np.ndarray  # sorted packed voxel keys of ``points``
     histogram: np.ndarray
     color_sum: np.ndarray
     votes: dict[str, float]
@@ -220,7 +248,6 @@ class _Object:
     best_view_score: float
     views: list[tuple[int, int]] = field(default_factory=list)
     misses: int = 0
-    _tree: cKDTree | None = None
     bbox_min: np.ndarray = field(default_factory=lambda: np.zeros(3))
     bbox_max: np.ndarray = field(default_factory=lambda: np.zeros(3))
     centroid: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -229,7 +256,6 @@ class _Object:
 
     def refresh(self) -> None:
         """Re-derive the robust box, centre, size and voted category after a change."""
-        self._tree = None
         if len(self.points) >= 20:
             self.bbox_min, self.bbox_max = np.percentile(self.points, [1, 99], axis=0)
         else:
@@ -237,12 +263,6 @@ class _Object:
         self.centroid = (self.bbox_min + self.bbox_max) / 2.0
         self.diagonal = float(np.linalg.norm(self.bbox_max - self.bbox_min))
         self.category = max(self.votes.items(), key=lambda kv: kv[1])[0]
-
-    @property
-    def tree(self) -> cKDTree:
-        if self._tree is None:
-            self._tree = cKDTree(self.points)
-        return self._tree
 
     @property
     def mean_color(self) -> tuple[int, int, int]:
@@ -277,22 +297,22 @@ class SemanticMap:
         return len(self._objects)
 
     # --- association -----------------------------------------------------------------------------
-    def _score(self, prop: Proposal, obj: _Object, pmin: np.ndarray, pmax: np.ndarray) -> tuple[float, float]:
-        """(association score, visual similarity) of a proposal and a nearby object."""
+    def _score(self, prop: Proposal, obj: _Object, pmin: np.ndarray, pmax: np.ndarray, probe: np.ndarray) -> float:
+        """Association score of a proposal and a nearby object (−1 when the colours disagree or
+        the score could not reach the threshold whatever the overlap: the cheap tests go first)."""
         cfg = self.config
-        probe = prop.points if len(prop.points) <= 400 else prop.points[:: len(prop.points) // 400 + 1]
-        dist, _ = obj.tree.query(probe, k=1, distance_upper_bound=1.5 * cfg.object_voxel_m + 1e-6)
-        overlap = float(np.isfinite(dist).mean())
-        iou = _box_iou(pmin, pmax, obj.bbox_min, obj.bbox_max, cfg.object_voxel_m)
-        spatial = max(overlap, iou)
         visual = histogram_similarity(prop.histogram, obj.histogram)
+        if visual < cfg.min_visual_similarity:
+            return -1.0
         w = cfg.association_overlap_weight
-        score = w * spatial + (1.0 - w) * visual
-        if prop.category != obj.category:
-            score -= CATEGORY_MISMATCH_PENALTY
+        penalty = CATEGORY_MISMATCH_PENALTY if prop.category != obj.category else 0.0
+        if w + (1.0 - w) * visual - penalty < cfg.association_threshold:
+            return -1.0
+        iou = _box_iou(pmin, pmax, obj.bbox_min, obj.bbox_max, cfg.object_voxel_m)
+        spatial = iou if iou >= 0.999 else max(iou, neighbourhood_overlap(probe, obj.keys))
         if spatial <= 0.0:
-            score = min(score, 0.0)
-        return score, visual
+            return 0.0
+        return w * spatial + (1.0 - w) * visual - penalty
 
     def associate(self, prop: Proposal) -> int | None:
         """Id of the object the proposal belongs to, or None. Only objects whose centre lies within
@@ -306,23 +326,22 @@ class SemanticMap:
         diags = np.array([o.diagonal for o in objs])
         reach = cfg.association_distance_m + 0.5 * (diags + float(np.linalg.norm(pmax - pmin)))
         near = np.nonzero(np.linalg.norm(centres - (pmin + pmax) / 2.0, axis=1) <= reach)[0]
+        probe = prop.keys if len(prop.keys) <= 400 else prop.keys[:: len(prop.keys) // 400 + 1]
         best, best_score = None, cfg.association_threshold
         for n in near:
             obj = objs[int(n)]
-            oid = obj.object_id
-            score, visual = self._score(prop, obj, pmin, pmax)
-            if visual < self.config.min_visual_similarity:
-                continue
+            score = self._score(prop, obj, pmin, pmax, probe)
             if score >= best_score:
-                best, best_score = oid, score
+                best, best_score = obj.object_id, score
         return best
 
     def _merge(self, obj: _Object, prop: Proposal, view: tuple[int, int]) -> None:
         cfg = self.config
-        points = voxel_downsample(np.vstack([obj.points, prop.points]), cfg.object_voxel_m)
-        if len(points) > cfg.max_points_per_object:
-            points = points[np.sort(self._rng.choice(len(points), cfg.max_points_per_object, replace=False))]
-        obj.points = points
+        keys = np.union1d(obj.keys, prop.keys)
+        if len(keys) > cfg.max_points_per_object:
+            keys = keys[np.sort(self._rng.choice(len(keys), cfg.max_points_per_object, replace=False))]
+        obj.keys = keys
+        obj.points = keys_to_points(keys, cfg.object_voxel_m)
         n = obj.num_detections
         obj.histogram = (obj.histogram * n + prop.histogram) / (n + 1)
         obj.color_sum = obj.color_sum + np.asarray(prop.mean_color, dtype=np.float64)
@@ -340,6 +359,7 @@ class SemanticMap:
         obj = _Object(
             object_id=self._next_id,
             points=prop.points,
+            keys=prop.keys,
             histogram=prop.histogram,
             color_sum=np.asarray(prop.mean_color, dtype=np.float64),
             votes={prop.category: prop.confidence},
@@ -420,8 +440,14 @@ class SemanticMap:
         """Snapshot of M_sem with descriptions (cached until the next update)."""
         if self._cached is None:
             out = [self._to_map_object(o) for o in self._objects.values()]
-            for m in out:
-                m.description = self.describe(m, out)
+            if out:
+                xz = np.array([m.centroid[[0, 2]] for m in out])
+                dist = np.linalg.norm(xz[:, None, :] - xz[None, :, :], axis=2)
+                radius = self.config.neighbour_radius_m
+                for n, m in enumerate(out):
+                    order = np.argsort(dist[n], kind="stable")
+                    near = [out[i] for i in order if i != n and dist[n, i] <= radius]
+                    m.description = self._describe_with(m, near)
             self._cached = out
         return list(self._cached)
 
@@ -458,11 +484,15 @@ class SemanticMap:
         room context from the nearest other objects."""
         if others is None:
             others = [self._to_map_object(o) for o in self._objects.values()]
+        return self._describe_with(obj, self.neighbours(obj, others, self.config.neighbour_radius_m))
+
+    @staticmethod
+    def _describe_with(obj: MapObject, near: list[MapObject]) -> str:
         size = obj.size
         dims = "×".join(f"{v:.1f}" for v in (size[0], size[1], size[2]))
         text = f"a {color_name(obj.mean_color)} {obj.category} ({dims} m, {size_word(size)})"
         cats: list[str] = []
-        for o in self.neighbours(obj, others, self.config.neighbour_radius_m):
+        for o in near:
             if o.category != obj.category and o.category not in cats:
                 cats.append(o.category)
             if len(cats) == 3:
