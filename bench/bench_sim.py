@@ -99,8 +99,8 @@ def main() -> None:
     per_ray = {}
     for size in (320, 640, 1280):
         k = CameraIntrinsics.from_hfov(size, size, 120.0)
-        ms, _ = timed(lambda: renderer.render(t_wc, k, 10.0), 5)
-        cast_ms, _ = timed(lambda: renderer.cast(camera_rays(t_wc, k)), 5)
+        ms, _ = timed(lambda k=k: renderer.render(t_wc, k, 10.0), 5)
+        cast_ms, _ = timed(lambda k=k: renderer.cast(camera_rays(t_wc, k)), 5)
         per_ray[size] = cast_ms / size**2
         print(f"  {size:5d}²: {ms:7.1f} ms per view (ray cast alone {cast_ms:6.1f} ms, shading/ids {ms - cast_ms:6.1f} ms)")
     k320 = CameraIntrinsics.from_hfov(320, 320, 120.0)

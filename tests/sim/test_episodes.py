@@ -30,7 +30,8 @@ def goat_data(small_config):
 
 
 def test_goat_content_has_the_real_shape(goat_data, shared_benchmarks):
-    real = json.load(gzip.open(shared_benchmarks / "goat_bench/val_unseen/content/DYehNKdT76V.json.gz"))
+    with gzip.open(shared_benchmarks / "goat_bench/val_unseen/content/DYehNKdT76V.json.gz") as fh:
+        real = json.load(fh)
     (basename, content), = goat_data.items()
     assert basename == "seed-00000" and set(content) == set(real)
     ep, real_ep = content["episodes"][0], real["episodes"][0]

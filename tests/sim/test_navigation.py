@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -25,7 +26,7 @@ def _inside_walls(house, points: np.ndarray, pad: float = 0.0) -> np.ndarray:
 
 def _densify(path: list[np.ndarray], step: float = 0.01) -> np.ndarray:
     out = []
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         n = max(2, int(np.linalg.norm(b - a) / step) + 1)
         out.append(a[None, :] + np.linspace(0, 1, n)[:, None] * (b - a)[None, :])
     return np.concatenate(out) if out else np.asarray(path)

@@ -93,7 +93,7 @@ def test_instance_ids_match_projected_object_points(small_world):
         for x, y, z in cam:
             if z <= 0.1:
                 continue
-            u, v = int(round(k.fx * x / z + k.cx)), int(round(k.fy * y / z + k.cy))
+            u, v = round(k.fx * x / z + k.cx), round(k.fy * y / z + k.cy)
             if 2 <= u < k.width - 2 and 2 <= v < k.height - 2 and abs(depth[v, u] - z) < 0.005:
                 assert inst[v, u] == obj.instance_id  # a visible point of the object is labelled as it
                 checked += 1

@@ -14,12 +14,12 @@ import imageio.v3 as iio
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from metanav.envs.embedded import check_sensor  # noqa: E402
-from metanav.geometry import camera_to_world, quat_from_yaw, yaw_towards  # noqa: E402
-from metanav.sim.world import World, world_for_config  # noqa: E402
+from metanav.envs.embedded import check_sensor
+from metanav.geometry import camera_to_world, quat_from_yaw, yaw_towards
+from metanav.sim.world import World, world_for_config
 
 MAP_RESOLUTION_M = 0.03
 
@@ -56,7 +56,7 @@ def _sample_path(world: World) -> tuple[list[np.ndarray], str]:
 
 def top_down_map(world: World, path_to: Path) -> Path:
     house, nav = world.house, world.navmap
-    rgb, inst, (x0, z0) = world.renderer.top_down(MAP_RESOLUTION_M)
+    rgb, _, (x0, z0) = world.renderer.top_down(MAP_RESOLUTION_M)
     extent = (x0, x0 + rgb.shape[1] * MAP_RESOLUTION_M, z0 + rgb.shape[0] * MAP_RESOLUTION_M, z0)
     fig, ax = plt.subplots(figsize=(10, 10 * rgb.shape[0] / max(rgb.shape[1], 1) + 0.6), dpi=110)
     ax.imshow(rgb, extent=extent)
@@ -82,7 +82,7 @@ def top_down_map(world: World, path_to: Path) -> Path:
     ax.plot(pts[-1, 0], pts[-1, 2], "*", color="red", ms=12)
     ax.set_title(
         f"{house.scene_id}: {len([r for r in house.rooms if not r.is_corridor])} rooms, {house.area_m2:.0f} m², "
-        f"{len(house.objects)} objects, {len(set(o.category for o in house.objects))} categories\n"
+        f"{len(house.objects)} objects, {len({o.category for o in house.objects})} categories\n"
         f"green = navigable at radius {nav.agent_radius:.2f} m; squares = doors (orange = narrow); "
         f"red = shortest path {label}, {nav.path_length(path):.1f} m",
         fontsize=9,

@@ -74,7 +74,7 @@ class Room:
     def contains(self, x: float, z: float, margin: float = 0.0) -> bool:
         return self.x0 + margin <= x <= self.x1 - margin and self.z0 + margin <= z <= self.z1 - margin
 
-    def overlaps(self, other: "Room", eps: float = 1e-6) -> bool:
+    def overlaps(self, other: Room, eps: float = 1e-6) -> bool:
         return (
             self.x0 < other.x1 - eps and other.x0 < self.x1 - eps and self.z0 < other.z1 - eps and other.z0 < self.z1 - eps
         )
@@ -110,7 +110,7 @@ class Box:
     def _floats(self) -> tuple[float, ...]:
         return tuple(float(v) for v in self.lo) + tuple(float(v) for v in self.hi)
 
-    def overlaps(self, other: "Box", margin: float = 0.0) -> bool:
+    def overlaps(self, other: Box, margin: float = 0.0) -> bool:
         a, b = self._floats, other._floats  # plain floats: this runs ~10^4 times per house
         return all(a[i] < b[i + 3] + margin and b[i] < a[i + 3] + margin for i in range(3))
 
@@ -329,7 +329,7 @@ def _layout(rng: np.random.Generator, cfg: SimConfig, vocab: Vocabulary) -> list
     if cfg.min_rooms < 1 or cfg.max_rooms < cfg.min_rooms:
         raise ValueError(f"sim.min_rooms/max_rooms must satisfy 1 <= min <= max, got {cfg.min_rooms}, {cfg.max_rooms}")
     n_rooms = int(rng.integers(cfg.min_rooms, cfg.max_rooms + 1))
-    n_side = int(round(n_rooms * cfg.side_room_fraction * rng.uniform(0.5, 1.5)))
+    n_side = round(n_rooms * cfg.side_room_fraction * float(rng.uniform(0.5, 1.5)))
     n_side = min(n_side, n_rooms - min(n_rooms, 3))
     n_main = n_rooms - n_side
     halls = _corridors(rng, cfg, n_main)
@@ -555,7 +555,7 @@ class _Placer:
     # --- placements ---------------------------------------------------------------------------
     def against_wall(self, spec: CategorySpec, room: Room, mounted: bool) -> ObjectInstance | None:
         attrs = self.attributes(spec)
-        w, h, d = attrs[0]
+        w, _, d = attrs[0]
         x0, z0, x1, z1 = self.interior(room)
         for _ in range(25):
             side = int(self.rng.integers(4))

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -38,7 +38,7 @@ class SceneMesh:
     def num_triangles(self) -> int:
         return int(self.triangles.shape[0])
 
-    def select(self, mask: np.ndarray) -> "SceneMesh":
+    def select(self, mask: np.ndarray) -> SceneMesh:
         """The sub-mesh of the triangles in ``mask`` (vertices are shared; unused ones stay)."""
         return SceneMesh(self.vertices, self.triangles[mask], self.instance[mask], self.color[mask], self.kind[mask])
 
@@ -52,7 +52,7 @@ class SceneMesh:
 # --------------------------------------------------------------------------------------------------
 
 
-@lru_cache(maxsize=None)
+@cache
 def unit_primitive(shape: str) -> tuple[np.ndarray, np.ndarray]:
     if shape == "box":
         v = np.array([[x, y, z] for x in (-0.5, 0.5) for y in (-0.5, 0.5) for z in (-0.5, 0.5)], dtype=np.float64)

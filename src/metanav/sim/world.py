@@ -16,7 +16,7 @@ from metanav.sim.meshes import SceneMesh, build_scene_mesh
 from metanav.sim.navigation import NavMap
 from metanav.sim.render import Renderer
 
-_CACHE: OrderedDict[tuple, "World"] = OrderedDict()
+_CACHE: OrderedDict[tuple, World] = OrderedDict()
 _CACHE_SIZE = 6
 
 
