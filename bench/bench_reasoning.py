@@ -21,7 +21,8 @@ import statistics
 import tempfile
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -103,8 +104,8 @@ def bench_cache() -> None:
     os.environ.setdefault("METANAV_BENCH_KEY", "unused")
     goal = Instruction(GoalType.OBJECT, "couch", category="couch")
     with tempfile.TemporaryDirectory() as tmp:
-        base = dict(backend="openai", base_url=f"http://127.0.0.1:{httpd.server_address[1]}/v1",
-                    api_key_env="METANAV_BENCH_KEY", cache_path=f"{tmp}/c.sqlite")
+        base = {"backend": "openai", "base_url": f"http://127.0.0.1:{httpd.server_address[1]}/v1",
+                "api_key_env": "METANAV_BENCH_KEY", "cache_path": f"{tmp}/c.sqlite"}
         live = OpenAIBackend(ReasoningConfig(**base, cache_mode="off"))
         cached = OpenAIBackend(ReasoningConfig(**base, cache_mode="read-write"))
         req = FrontierScoringRequest(goal, frontiers, objects)

@@ -312,3 +312,17 @@ def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
         answer = backend.answer(AnswerRequest(Instruction(GoalType.QUESTION, sub.question), objects)).text
         marks.append(backend.judge(JudgeRequest(sub.question, sub.answer, answer, sub.extra_answers)).llm_match)
     assert len(marks) == 30 and float(np.mean(marks)) >= 65.0, marks
+
+
+def test_description_colour_is_the_objects_own(backend, kit):
+    """Only the colour words before the object's name count ("red cup on the navy counter")."""
+    ins = Instruction(GoalType.DESCRIPTION, "The small red ceramic cup on the navy kitchen counter near the bottle.")
+    counter = kit.make_object(2, "kitchen counter", 0.0, 0.3, (30, 40, 110))
+    bottle = kit.make_object(3, "bottle", 0.4, 0.2)
+    blue_cup = kit.make_object(1, "cup", 0.0, 0.0, (40, 70, 200))
+    red_cup = kit.make_object(4, "cup", 0.2, 0.1, (200, 30, 30))
+    assert not backend.check_target(TargetCheckRequest(ins, [blue_cup, counter, bottle])).found
+    assert backend.check_target(TargetCheckRequest(ins, [blue_cup, counter, bottle, red_cup])).object_id == 4
+    navy = Instruction(GoalType.DESCRIPTION, "The navy sofa near the tv.")
+    sofa = kit.make_object(5, "sofa", 5.0, 5.0, (40, 70, 200))  # the map calls it blue
+    assert backend.check_target(TargetCheckRequest(navy, [sofa, kit.make_object(6, "tv", 5.5, 5.5)])).object_id == 5

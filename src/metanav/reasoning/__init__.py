@@ -7,7 +7,7 @@ OpenAI-compatible chat-completions endpoint: GPT-4o, vLLM, Ollama, llama.cpp ser
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from metanav.reasoning.base import (
     CALL_KINDS,

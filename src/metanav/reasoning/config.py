@@ -44,7 +44,7 @@ class ReasoningConfig:
     #   neutral 0.38 (MiniLM): a synonym (0.86) saturates to 1, a fridge for "bed" (~0.2) drops to ~0
     target_threshold: float = 0.7  # goal↔category cosine to call an object goal localized (MiniLM:
     #   couch~sofa 0.86, fridge~refrigerator 0.96 pass; couch~armchair 0.62, cupboard~shelf 0.66 do not)
-    target_threshold_instance: float = 0.62  # goal text↔instance text (+colour/neighbour terms) for
+    target_threshold_instance: float = 0.6  # goal text↔instance text (+colour/neighbour terms) for
     #   description and image goals, whose texts share less wording
     reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region
     reflection_try_bonus: float = 0.35  # added to frontiers named in Try (then clipped to 1)

@@ -38,7 +38,7 @@ def to_uint8_rgb(image: np.ndarray) -> np.ndarray:
     raise ValueError(f"unsupported image dtype {arr.dtype}")
 
 
-_ENCODED: "OrderedDict[tuple, str]" = OrderedDict()
+_ENCODED: OrderedDict[tuple, str] = OrderedDict()
 _ENCODED_MAX = 256  # frontier views recur across replanning cycles; a cache hit must not re-encode
 _ENCODED_LOCK = threading.Lock()
 

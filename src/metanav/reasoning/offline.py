@@ -22,12 +22,14 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -64,14 +66,23 @@ JUDGE_SIM_FLOOR = 0.45  # judge: content-word similarity below this counts as un
 NEIGHBOUR_RADIUS_M = 2.0  # objects this close to an object are its "neighbours" in descriptions
 ROOM_RADIUS_M = 3.0  # objects this close share a room when the room is inferred from its contents
 ROOM_TYPES = ("living room", "kitchen", "dining room", "bedroom", "bathroom", "office", "laundry room", "closet", "hallway")
-MATERIAL_WORDS = set("wood wooden metal steel iron fabric leather glass plastic marble stone ceramic wicker rattan velvet".split())
+MATERIAL_WORDS = frozenset(
+    ("wood", "wooden", "metal", "steel", "iron", "fabric", "leather", "glass", "plastic", "marble", "stone", "ceramic",
+     "wicker", "rattan", "velvet")
+)
 SUBJECT_MIN_SIM = 0.8  # a question's object matched by embedding only (not named) must be this close
-COLOR_WORDS = (
-    "white black grey gray brown beige red blue green yellow orange pink purple teal cream silver navy "
-    "olive gold dark light wooden metal glass"
-).split()
-NUMBER_WORDS = {w: i for i, w in enumerate("zero one two three four five six seven eight nine ten eleven twelve".split())}
-_STOP = set("a an the of to in on at is are was were be this that there it its with and or for by from what which".split())
+COLOR_WORDS = frozenset(
+    ("white", "black", "grey", "gray", "brown", "beige", "red", "blue", "green", "yellow", "orange", "pink", "purple",
+     "teal", "cream", "silver", "navy", "olive", "gold", "dark", "light")
+)
+NUMBER_WORDS = {
+    w: i
+    for i, w in enumerate(("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve"))
+}
+_STOP = frozenset(
+    ("a", "an", "the", "of", "to", "in", "on", "at", "is", "are", "was", "were", "be", "this", "that", "there", "it",
+     "its", "with", "and", "or", "for", "by", "from", "what", "which")
+)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -82,7 +93,7 @@ _STOP = set("a an the of to in on at is are was were be this that there it its w
 class Embedder:
     """MiniLM sentence embeddings, L2-normalized, cached by text. Thread-safe; loads on first use."""
 
-    _shared: "Embedder | None" = None
+    _shared: Embedder | None = None
     _shared_lock = threading.Lock()
 
     def __init__(self, threads: int = 1) -> None:
@@ -93,7 +104,7 @@ class Embedder:
         self.load_ms = 0.0
 
     @classmethod
-    def shared(cls) -> "Embedder":
+    def shared(cls) -> Embedder:
         with cls._shared_lock:
             if cls._shared is None:
                 cls._shared = Embedder()
@@ -178,6 +189,53 @@ def _mentions(text: str, phrase: str) -> int:
 
 
 COLOR_PHRASES = ("dark brown", "light blue", "dark blue", "light green", "dark green", "light grey", "dark grey")
+
+
+COLOR_RGB: dict[str, tuple[int, int, int]] = {
+    "black": (20, 20, 20), "white": (235, 235, 235), "grey": (128, 128, 128), "gray": (128, 128, 128),
+    "red": (200, 30, 30), "orange": (230, 130, 30), "yellow": (230, 210, 40), "green": (40, 150, 50),
+    "blue": (40, 70, 200), "purple": (130, 50, 160), "pink": (230, 140, 170), "brown": (120, 75, 40),
+    "beige": (210, 190, 150), "teal": (0, 128, 128), "cream": (240, 230, 200), "silver": (190, 190, 190),
+    "navy": (30, 40, 110), "olive": (110, 110, 40), "gold": (200, 170, 50), "dark brown": (80, 50, 30),
+    "light blue": (150, 190, 230), "dark blue": (20, 30, 120), "light green": (140, 210, 140),
+    "dark green": (20, 80, 30), "light grey": (190, 190, 190), "dark grey": (70, 70, 70),
+}
+COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives the object
+COLOR_MISMATCH_PENALTY = 0.3  # ... disagrees: colour is the main cue that tells GOAT's instances apart
+
+
+COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour words nearest the object's RGB
+
+
+def color_agrees(obj: MapObject, wanted: list[str]) -> bool | None:
+    """Whether the object's colour fits one of the ``wanted`` colour words; None without information.
+
+    Tolerant on purpose: a rendered navy sofa's mean RGB is dark and bluish, so "navy", "blue" and
+    "black" all rank near it; "red" does not."""
+    wanted = [w for w in wanted if w in COLOR_RGB]
+    if not wanted:
+        return None
+    if tuple(obj.mean_color) != (0, 0, 0):
+        rgb = np.asarray(obj.mean_color, dtype=np.float64)
+    elif object_color(obj) in COLOR_RGB:
+        rgb = np.asarray(COLOR_RGB[object_color(obj)], dtype=np.float64)
+    else:
+        return None
+    names = [n for n in COLOR_RGB if n != "gray"]
+    ranked = sorted(names, key=lambda n: float(np.sum((rgb - np.asarray(COLOR_RGB[n])) ** 2)))[:COLOR_TOLERANCE_RANK]
+    return any(("grey" if w == "gray" else w) in ranked for w in wanted)
+
+
+def colors_before(goal: str, category: str, window: int = 3) -> list[str]:
+    """Colour words among the ``window`` words before the first mention of ``category`` in ``goal``."""
+    at = _mentions(goal, category)
+    if at < 0:
+        return []
+    words = _words(goal)[max(0, at - window) : at]
+    text = " ".join(words)
+    two = [c for c in COLOR_PHRASES if _mentions(text, c) >= 0]
+    one = [w for w in words if w in COLOR_RGB and not any(w in c.split() for c in two)]
+    return two + one
 
 
 def object_color(obj: MapObject) -> str:
@@ -353,13 +411,15 @@ class OfflineBackend:
         return (cands[i] if ok else None), float(scores[i]), f"{object_text(cands[i], objs)} ~ {goal}"
 
     def _instance_score(self, goal: str, obj: MapObject, objs: list[MapObject], detections: list[str]) -> float:
-        """Embedding similarity of goal and instance text, adjusted by colour and neighbour agreement."""
+        """Embedding similarity of goal and instance text, adjusted by colour and neighbour agreement.
+
+        The colour term reads only the colour words right before the object's name in the goal ("the
+        small RED ceramic cup on the navy counter"), compared as basic colours so a map's "blue" and a
+        description's "navy" agree."""
         sim = float(self.embedder.similarity(goal, [object_text(obj, objs)])[0])
-        goal_words = set(_words(goal)) | {w for d in detections for w in _words(d)}
-        color = object_color(obj)
-        goal_colors = goal_words & set(COLOR_WORDS) - {"dark", "light", "wooden", "metal", "glass"}
-        if goal_colors:
-            sim += 0.08 if color in goal_colors else -0.12
+        agrees = color_agrees(obj, colors_before(goal, obj.category))
+        if agrees is not None:
+            sim += COLOR_MATCH_BONUS if agrees else -COLOR_MISMATCH_PENALTY
         near = {o.category for o in neighbours(obj, objs)}
         named = [n for n in near if _mentions(goal, n) >= 0 or n in detections[1:]]
         sim += min(0.15, 0.05 * len(named))
@@ -419,7 +479,7 @@ class OfflineBackend:
         if not cats:
             return None, []
         nouns = [w for w in _words(question) if w not in _STOP and len(w) > 2]
-        phrases = nouns + [f"{a} {b}" for a, b in zip(nouns, nouns[1:])]
+        phrases = nouns + [f"{a} {b}" for a, b in itertools.pairwise(nouns)]
         if not phrases:
             return None, []
         e_cat = self.embedder.embed(cats)
@@ -590,9 +650,10 @@ def _objects_on(support: MapObject, objects: list[MapObject]) -> list[MapObject]
     out = []
     for o in objects:
         c = o.centroid
-        if o.object_id != support.object_id and lo[0] - 0.1 <= c[0] <= hi[0] + 0.1 and lo[2] - 0.1 <= c[2] <= hi[2] + 0.1:
-            if c[1] > (lo[1] + hi[1]) / 2.0 and o.bbox_min[1] >= hi[1] - 0.15:
-                out.append(o)
+        over = lo[0] - 0.1 <= c[0] <= hi[0] + 0.1 and lo[2] - 0.1 <= c[2] <= hi[2] + 0.1
+        above = c[1] > (lo[1] + hi[1]) / 2.0 and o.bbox_min[1] >= hi[1] - 0.15
+        if o.object_id != support.object_id and over and above:
+            out.append(o)
     return sorted(out, key=lambda o: (-o.num_detections, o.object_id))
 
 

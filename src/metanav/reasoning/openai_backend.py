@@ -24,9 +24,10 @@ import math
 import os
 import random
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from email.utils import parsedate_to_datetime
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import openai
@@ -314,7 +315,8 @@ class OpenAIBackend:
             if parsed.ok:
                 info.status = "parsed" if ask == 0 and parsed.status == "parsed" else "repaired"
                 info.error = "; ".join(problems + parsed.notes)
-                return self._finish(kind, t0, info, pt, ct, all_cached, lambda i: build(parsed.value, i))
+                value = parsed.value
+                return self._finish(kind, t0, info, pt, ct, all_cached, lambda i, v=value: build(v, i))
             problems.append(parsed.error)
             conversation = conversation + [
                 {"role": "assistant", "content": comp.text},

@@ -530,7 +530,7 @@ def parse_judge(text: Any) -> Parsed[int]:
         status, notes = ("parsed" if text.strip().lower().startswith("your mark") else "repaired"), ["mark read from text"]
         if value is None:
             return _fail("mark is not a number")
-    rounded = int(round(value))
+    rounded = round(value)
     if rounded != value or not 1 <= rounded <= 5:
         status, notes = "repaired", notes + [f"mark {value:g} rounded/clipped to 1..5"]
     return Parsed(min(5, max(1, rounded)), status, notes)

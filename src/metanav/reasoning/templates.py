@@ -8,7 +8,7 @@ the same prompt, which is what makes the response cache hit on a rerun.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from string import Template
 
@@ -39,7 +39,7 @@ PROMPT_FILES = (
 )
 
 
-@lru_cache(maxsize=None)
+@cache
 def load_template(name: str) -> Template:
     """The template file ``name`` shipped in the package (``ValueError`` for an unknown name)."""
     if name not in PROMPT_FILES:
