@@ -65,12 +65,20 @@ def test_dead_end_trap_greedy_oscillates_metanav_escapes(crafted_env, offline_ba
     # greedy VLM ping-pongs between the two lure doorways and never reaches the bed
     assert greedy.success is False
     assert greedy.revisit_rate > 0.5 and greedy.oscillations >= 4
-    assert greedy.calls.get("reflection", 0) >= 2  # it stalls, reflects, and still goes back
-    # MetaNav: U's penalty and travel cost pull it out of the trap; D3 reflected on the way
-    assert full.success is True
+    # it stalls, so D3 reflects, and each reflection forces a replan at once; but the Avoid advice
+    # only scales s_sem down (offline scorer: x0.6) and both lures stay the best s_sem, so it goes back
+    reflections = greedy_agent.report().reflections
+    assert len(reflections) >= 2 and greedy.calls.get("reflection", 0) == len(reflections)
+    decisions = greedy_agent.report().decisions
+    for i, d in enumerate(decisions):
+        if d["phase"] != "reflection":
+            continue
+        follow = next(e for e in decisions[i + 1:] if e["phase"] == "frontier")
+        assert follow["reason"] == "reflection" and follow["step"] == d["step"] and follow["scored"]
+    # MetaNav: the travel cost and the episodic penalty of U pull it out of the trap at once
+    assert full.success is True and full.steps < 40
     assert full.revisit_rate < 0.3 and full.oscillations < greedy.oscillations
-    assert full.calls.get("reflection", 0) >= 1 and len(full_agent.report().reflections) >= 1
-    assert full.steps < 40
+    assert full_agent.diagnostics()["waypoint_flip_flops"] <= 1
 
 
 def test_fixed_interval_cuts_scoring_calls(crafted_env, offline_backend_factory) -> None:

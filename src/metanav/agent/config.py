@@ -15,6 +15,10 @@ class AgentConfig:
     max_steps: int = 50  # per subtask (paper: 50); EQA answers at the last step at the latest
     # Phase 1 (known-target navigation). False skips it: the agent only explores.
     known_target: bool = True
+    # Phase 1 asks the backend again only when M_sem gained or relabelled an object, and at most once
+    # per this many steps; 0 = once per planning cycle (planner.replan_interval), as Algorithm 1 runs
+    # Phase 1 per cycle. A new subtask always checks at its first step.
+    target_check_interval: int = 0
     # D1 persistence. False = "w/o spatial memory": the map is rebuilt from the current step's views
     # only, so frontiers and objects are those of the current observation.
     spatial_memory: bool = True

@@ -274,6 +274,7 @@ class MetaNavAgent:
         self._goal: _GoalState | None = None
         self._given_up: set[int] = set()
         self._checked_signature: frozenset[tuple[int, str]] | None = None
+        self._last_check_step: int | None = None
         self._last_move: tuple[np.ndarray, np.ndarray] | None = None  # (from, commanded target)
         self._blocked_run = 0
         self._no_frontier_steps = 0
@@ -369,8 +370,11 @@ class MetaNavAgent:
         candidates = [o for o in self._objects if int(o.object_id) not in self._given_up]
         if self._goal is None and candidates:
             signature = frozenset((int(o.object_id), str(o.category)) for o in candidates)
-            if signature != self._checked_signature:  # M_sem changed: ask again
+            interval = int(self.config.agent.target_check_interval) or int(self.config.planner.replan_interval)
+            due = self._last_check_step is None or self._t - self._last_check_step >= interval
+            if signature != self._checked_signature and due:  # M_sem changed: ask again
                 self._checked_signature = signature
+                self._last_check_step = self._t
                 result = self.backend.check_target(
                     TargetCheckRequest(
                         instruction=instruction,
@@ -712,6 +716,8 @@ class MetaNavAgent:
 
 def _validate(config: Any) -> None:
     ac, rc = config.agent, config.reflection
+    if int(ac.target_check_interval) < 0:
+        raise ValueError(f"agent.target_check_interval must be >= 0, got {ac.target_check_interval}")
     if int(ac.max_steps) < 1:
         raise ValueError(f"agent.max_steps must be positive, got {ac.max_steps}")
     if float(ac.stop_radius_m) <= 0:
