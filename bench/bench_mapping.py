@@ -4,7 +4,9 @@ For each resolution the same walk through an embedded house (the simulator's ray
 instance ids, gt perception) is fed to ``SpatialMemory.update`` one frame at a time, and the
 per-stage latencies it records are summarised by their median: back-projection (depth → frame
 bounds), voxel fusion, 2D navigable map, frontier extraction, semantic-map update, and the whole
-update. The reference is the same TSDF update done the naive way — every voxel of a grid covering
+update, in wall-clock and in thread CPU time (the kernels are single-threaded, so CPU time is what
+a frame costs on an idle machine; wall time grows with the load of the shared cores, which the
+script prints). The reference is the same TSDF update done the naive way — every voxel of a grid covering
 the house projected every frame with numpy, as 3D-Mem does — on the same frames, with its result
 checked against the fast one. Memory: the voxel arrays, the object point sets, the stored views,
 and the process's peak RSS.
@@ -74,11 +76,14 @@ def bench_resolution(world, poses: list[Pose], res: int) -> dict[str, float]:
     memory.update([frames[0]], [detections[0]])  # warm-up (numba cache load), not counted
     memory.reset()
     per_stage: dict[str, list[float]] = {k: [] for k in STAGES}
+    per_stage_cpu: dict[str, list[float]] = {k: [] for k in STAGES}
     for obs, dets in zip(frames, detections):
         memory.update([obs], [dets])
         for k in STAGES:
             per_stage[k].append(memory.timings_ms[k])
-    result = {k: statistics.median(v[1:]) for k, v in per_stage.items()}  # the first frame allocates
+            per_stage_cpu[k].append(memory.cpu_timings_ms[k])
+    result: dict = {k: statistics.median(v[1:]) for k, v in per_stage.items()}  # the first frame allocates
+    result.update({f"cpu_{k}": statistics.median(v[1:]) for k, v in per_stage_cpu.items()})
 
     # naive reference on a grid covering everything the walk saw (3D-Mem's fixed volume)
     vm = memory.voxels
@@ -87,21 +92,26 @@ def bench_resolution(world, poses: list[Pose], res: int) -> dict[str, float]:
     naive.ensure_contains(lo, lo + (np.array(vm.shape) - 1) * vm.voxel)
     fast = VoxelMap(config, vm.anchor)
     fast.ensure_contains(lo, lo + (np.array(vm.shape) - 1) * vm.voxel)
-    naive_ms, fast_ms = [], []
+    naive_ms, fast_ms, naive_cpu, fast_cpu = [], [], [], []
     for obs in frames:
         depth = np.ascontiguousarray(obs.depth, dtype=np.float32)
-        t0 = time.perf_counter()
+        # process CPU time here: numpy's BLAS may use helper threads for the big matrix product
+        t0, c0 = time.perf_counter(), time.process_time()
         fuse_naive(naive, depth, obs.intrinsics, obs.camera_pose)
         naive_ms.append((time.perf_counter() - t0) * 1000)
-        t0 = time.perf_counter()
+        naive_cpu.append((time.process_time() - c0) * 1000)
+        t0, c0 = time.perf_counter(), time.process_time()
         fast.integrate(depth, obs.intrinsics, obs.camera_pose)
         fast_ms.append((time.perf_counter() - t0) * 1000)
+        fast_cpu.append((time.process_time() - c0) * 1000)
     same_w = float(np.mean(naive.weight == fast.weight))
     diff_t = float(np.max(np.abs(naive.tsdf - fast.tsdf)))
     objects = memory.semantic._internal()
     result.update(
         naive_fusion=statistics.median(naive_ms),
         fast_fusion_same_grid=statistics.median(fast_ms),  # includes its own back-projection
+        cpu_naive_fusion=statistics.median(naive_cpu),
+        cpu_fast_fusion_same_grid=statistics.median(fast_cpu),
         grid_voxels=float(np.prod(naive.shape)),
         grid_shape=naive.shape,  # type: ignore[dict-item]
         agree_weight=same_w,
@@ -125,29 +135,31 @@ def main() -> None:
     print(f"embedded house seed {args.seed}: {world.house.area_m2:.0f} m², {len(world.house.objects)} objects; "
           f"{args.frames} frames, one frame per update, medians in ms")
     results = {res: bench_resolution(world, poses, res) for res in (640, 1280)}
-    header = f"{'stage':<38}" + "".join(f"{f'{r}²':>12}" for r in results)
+    header = f"{'median per frame, ms':<40}" + "".join(f"{f'{r}² wall':>11}{f'{r}² cpu':>11}" for r in results)
     print(header)
     print("-" * len(header))
-    rows = [
-        ("back-projection (depth → frame box)", "projection"),
-        ("voxel fusion (TSDF, frustum box)", "fusion"),
-        ("2D navigable map", "navmap"),
-        ("frontier extraction + tracking", "frontiers"),
-        ("semantic-map update", "semantic"),
-        ("whole D1 update", "total"),
-    ]
-    for label, key in rows:
-        print(f"{label:<38}" + "".join(f"{r[key]:>12.2f}" for r in results.values()))
+
+    def row(label: str, key: str, fmt: str = "11.2f") -> None:
+        print(f"{label:<40}" + "".join(f"{r[key]:{fmt}}{r['cpu_' + key]:{fmt}}" for r in results.values()))
+
+    row("back-projection (depth → frame box)", "projection")
+    row("voxel fusion (TSDF, frustum box)", "fusion")
+    row("2D navigable map", "navmap")
+    row("frontier extraction + tracking", "frontiers")
+    row("semantic-map update", "semantic")
+    row("whole D1 update", "total")
     print("-" * len(header))
-    print(f"{'naive fusion (all voxels, numpy)':<38}" + "".join(f"{r['naive_fusion']:>12.1f}" for r in results.values()))
-    print(f"{'fast projection+fusion, same grid':<38}" + "".join(f"{r['fast_fusion_same_grid']:>12.2f}" for r in results.values()))
-    print(f"{'speed-up of fusion vs naive':<38}" + "".join(
-        f"{r['naive_fusion'] / r['fast_fusion_same_grid']:>11.0f}×" for r in results.values()))
-    print(f"{'speed-up of whole D1 update vs naive':<38}" + "".join(
-        f"{r['naive_fusion'] / r['total']:>11.1f}×" for r in results.values()))
-    print(f"{'naive == fast (weights equal / max Δtsdf)':<38}" + "".join(
-        f"{r['agree_weight']:>7.4f}/{r['max_tsdf_diff']:.0e}" for r in results.values()))
-    print(f"{'gt perception per frame (not D1)':<38}" + "".join(f"{r['perception']:>12.1f}" for r in results.values()))
+    row("naive fusion (all voxels, numpy)", "naive_fusion", "11.1f")
+    row("fast back-projection+fusion, same grid", "fast_fusion_same_grid")
+    print(f"{'speed-up of fusion vs naive':<40}" + "".join(
+        f"{r['naive_fusion'] / r['fast_fusion_same_grid']:>10.0f}×"
+        f"{r['cpu_naive_fusion'] / r['cpu_fast_fusion_same_grid']:>10.0f}×" for r in results.values()))
+    print(f"{'speed-up of whole D1 update vs naive':<40}" + "".join(
+        f"{r['naive_fusion'] / r['total']:>10.1f}×{r['cpu_naive_fusion'] / r['cpu_total']:>10.1f}×"
+        for r in results.values()))
+    print(f"{'naive == fast (weights equal, max Δtsdf)':<40}" + "".join(
+        f"{r['agree_weight']:>11.4f}{r['max_tsdf_diff']:>11.0e}" for r in results.values()))
+    print(f"{'gt perception per frame (not D1), wall':<40}" + "".join(f"{r['perception']:>11.1f}{'':>11}" for r in results.values()))
     print("-" * len(header))
     for res, r in results.items():
         gx, gy, gz = r["grid_shape"]
@@ -156,10 +168,11 @@ def main() -> None:
               f"{r['n_frontiers']:.0f} frontiers ({r['frontier_view_mb']:.2f} MB views)")
     print(f"load average during the run (2 shared cores): {os.getloadavg()[0]:.1f} — latencies scale with it")
     print(f"peak RSS of this process: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
-    target = results[1280]["total"]
-    print(f"target: whole D1 update at 1280² < 25 ms median → {target:.1f} ms "
-          f"({'met' if target < 25 else 'NOT met'}); ≥ 10× the naive fusion → "
-          f"{results[1280]['naive_fusion'] / target:.1f}×")
+    r = results[1280]
+    print(f"target: whole D1 update at 1280² < 25 ms median → {r['total']:.1f} ms wall at this load, "
+          f"{r['cpu_total']:.1f} ms CPU ({'met' if r['cpu_total'] < 25 else 'NOT met'} on CPU time, "
+          f"{'met' if r['total'] < 25 else 'NOT met'} on wall time); ≥ 10× the naive fusion → "
+          f"{r['naive_fusion'] / r['total']:.1f}× wall, {r['cpu_naive_fusion'] / r['cpu_total']:.1f}× CPU")
 
 
 if __name__ == "__main__":

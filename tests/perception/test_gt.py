@@ -100,3 +100,13 @@ def test_registry(monkeypatch):
     register_backend("fixed-test", Fixed)
     p = build_perception(PerceptionConfig(backend="fixed-test"), TABLE)
     assert isinstance(p, Perception) and p.categories is TABLE
+
+
+def test_yolo_backend_is_resolved_lazily_and_names_the_missing_file(tmp_path):
+    """The registry finds BENCH's YOLO-World+SAM backend by name (both spellings) and the backend's
+    own check says which weight file is missing — nothing is downloaded, no model is loaded."""
+    missing = tmp_path / "yolov8x-worldv2.pt"
+    for name in ("yolo-world-sam", "yolo-world+sam"):
+        cfg = PerceptionConfig(backend=name, yolo_world_weights=str(missing), sam_weights=str(tmp_path / "sam_l.pt"))
+        with pytest.raises((FileNotFoundError, ValueError), match="yolo_world_weights|ultralytics"):
+            build_perception(cfg, TABLE)

@@ -24,7 +24,8 @@ Public API (binding, see notes/interfaces.md)::
         .explored / .obstacle / .inflated / .navigable       # (nx, nz) bool grids [i along x, k along z]
         .origin_xz, .resolution_m, .world_to_cell(p), .cell_to_world(i, k), .reachable_from(p)
     memory.snapshot() -> metanav.agent.base.MapSnapshot
-    memory.timings_ms -> dict[str, float]             # last update: projection, fusion, frontiers,
+    memory.timings_ms / .cpu_timings_ms -> dict[str, float]  # last update (wall / thread CPU): projection,
+                                                      # fusion, frontiers,
                                                       # semantic, navmap, total (milliseconds)
     memory.describe_object(obj) -> str                # "a red chair (0.5×0.9×0.5 m, medium) near the
                                                       #  table and sofa"

@@ -44,7 +44,8 @@ class MappingConfig:
     frontier_match_distance_m: float = 1.5  # a region within this of an old one's centroid keeps its id
     # --- object-centric semantic map -------------------------------------------------------------
     object_voxel_m: float = 0.05  # resolution of the object point sets (finer than the TSDF)
-    max_points_per_detection: int = 3000  # mask pixels back-projected per detection (strided)
+    max_points_per_detection: int = 1500  # mask pixels back-projected per detection (strided): ~5× the
+    # 5 cm voxels a chair face covers, so the point set is dense at any resolution
     max_points_per_object: int = 3000  # voxel-downsampled points kept per object (≈ 7.5 m² of surface)
     min_object_points: int = 15  # proposals with fewer valid depth points are dropped
     # Association score = overlap weight · 3D overlap + (1 − it) · colour-histogram similarity; a

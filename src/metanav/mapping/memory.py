@@ -42,12 +42,38 @@ def _check_inputs(observations: list[Observation], detections: list[list[Detecti
     return [list(d) for d in detections]
 
 
+STAGES = ("projection", "fusion", "navmap", "frontiers", "semantic")
+
+
+class _Clock:
+    """Wall and thread-CPU time between marks. CPU time is what a stage costs on an idle machine
+    (the kernels are single-threaded), so it stays meaningful when the cores are shared."""
+
+    def __init__(self) -> None:
+        self.wall = [time.perf_counter()]
+        self.cpu = [time.thread_time()]
+
+    def mark(self) -> None:
+        self.wall.append(time.perf_counter())
+        self.cpu.append(time.thread_time())
+
+    def stages(self, names: tuple[str, ...]) -> tuple[dict[str, float], dict[str, float]]:
+        self.mark()
+        out = []
+        for ticks in (self.wall, self.cpu):
+            d = {name: (ticks[i + 2] - ticks[i + 1]) * 1000.0 for i, name in enumerate(names)}
+            d["total"] = (ticks[-1] - ticks[0]) * 1000.0
+            out.append(d)
+        return out[0], out[1]
+
+
 class SpatialMemory:
     """The persistent map: TSDF voxels, frontier regions, M_sem and the 2D navigable map."""
 
     def __init__(self, config: MappingConfig | None = None) -> None:
         self.config = config if config is not None else MappingConfig()
-        self.timings_ms: dict[str, float] = {}
+        self.timings_ms: dict[str, float] = {}  # last update, wall clock, per stage + total
+        self.cpu_timings_ms: dict[str, float] = {}  # the same in thread CPU time (load-independent)
         self.reset()
 
     def reset(self) -> None:
@@ -65,7 +91,7 @@ class SpatialMemory:
     def update(self, observations: list[Observation], detections: list[list[Detection]] | None = None) -> None:
         """Fuse one step's views (and their detections, ``detections[i]`` for ``observations[i]``)."""
         dets = _check_inputs(observations, detections)
-        t_start = time.perf_counter()
+        clock = _Clock()
         agent = observations[0].agent_pose.position
         if self.voxels is None:
             self.floor_y = float(agent[1])
@@ -74,13 +100,13 @@ class SpatialMemory:
         self.footprints.append(np.asarray(agent, dtype=np.float64).copy())
         vm = self.voxels
 
-        t0 = time.perf_counter()
+        clock.mark()
         depths = [np.ascontiguousarray(o.depth, dtype=np.float32) for o in observations]
         bounds = [vm.frame_bounds(d, o.intrinsics, o.camera_pose) for d, o in zip(depths, observations)]
-        t1 = time.perf_counter()
+        clock.mark()
         for d, o, b in zip(depths, observations, bounds):
             vm.integrate(d, o.intrinsics, o.camera_pose, bounds=b)
-        t2 = time.perf_counter()
+        clock.mark()
         cfg = self.config
         explored, obstacle, frontier_count = vm.column_maps(
             cfg.obstacle_min_height_m, cfg.agent_height_m, cfg.frontier_band_height_m
@@ -89,23 +115,15 @@ class SpatialMemory:
         self._navmap = NavigableMap(
             explored, obstacle, (origin[0], origin[2]), vm.voxel, self.floor_y, cfg.agent_radius_m, self.footprints
         )
-        t3 = time.perf_counter()
+        clock.mark()
         self.tracker.update(
             frontier_count, self._navmap, (int(vm.offset[0]), int(vm.offset[2])), agent, list(observations), self.step
         )
-        t4 = time.perf_counter()
+        clock.mark()
         self.semantic.update(list(observations), dets)
-        t5 = time.perf_counter()
+        clock.mark()
         self._unknown_history.append(vm.unknown_volume_m3())
-        ms = 1000.0
-        self.timings_ms = {
-            "projection": (t1 - t0) * ms,
-            "fusion": (t2 - t1) * ms,
-            "navmap": (t3 - t2) * ms,
-            "frontiers": (t4 - t3) * ms,
-            "semantic": (t5 - t4) * ms,
-            "total": (time.perf_counter() - t_start) * ms,
-        }
+        self.timings_ms, self.cpu_timings_ms = clock.stages(STAGES)
 
     # --- reading the map -------------------------------------------------------------------------
     def _require(self) -> VoxelMap:
