@@ -105,3 +105,15 @@ def test_needs_an_episode_and_an_embedded_scene(small_config):
     ep.scene_id = "hm3d/val/00800-TEEsavR23oF/TEEsavR23oF.basis.glb"
     with pytest.raises(ValueError, match="embedded scene id"):
         env.load_episode(ep)
+
+
+def test_same_episode_same_observations(small_config):
+    ep = make_episodes("ovon", 1, 0, small_config)[0]
+    runs = []
+    for _ in range(2):
+        env = EmbeddedEnv(small_config)
+        env.load_episode(ep)
+        obs = env.observe(first=True) + env.execute(Action.move(ep.subtasks[0].goals[0].view_points[0])).observations
+        runs.append(obs)
+    for a, b in zip(*runs):
+        assert np.array_equal(a.rgb, b.rgb) and np.array_equal(a.depth, b.depth) and np.array_equal(a.semantic, b.semantic)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import imageio.v3 as iio
+import numpy as np
 import trimesh
 
 from metanav.cli import main
@@ -22,5 +23,9 @@ def test_export_scene_glb(tmp_path):
     path = tmp_path / "house.glb"
     assert main(["export-scene", "--seed", "1", "--out", str(path), "sim.max_rooms=5"]) == 0
     scene = trimesh.load(path)
-    assert sum(len(g.faces) for g in scene.geometry.values()) > 1000
+    (geom,) = scene.geometry.values()
+    assert len(geom.faces) > 1000
+    # face colours survive the round trip (walls, floors and objects keep their own colours)
+    colors = geom.visual.vertex_colors[geom.faces[:, 0], :3]
+    assert len(np.unique(colors, axis=0)) > 20
     assert main(["export-scene", "--seed", "1", "--out", str(tmp_path / "house.xyz")]) == 2  # clear error

@@ -203,5 +203,8 @@ def to_trimesh(mesh: SceneMesh):  # -> trimesh.Trimesh (import kept local: only 
     import trimesh
 
     rgba = np.concatenate([mesh.color, np.full((mesh.num_triangles, 1), 255, np.uint8)], axis=1)
-    tm = trimesh.Trimesh(vertices=mesh.vertices.astype(np.float64), faces=mesh.triangles, face_colors=rgba, process=False)
-    return tm
+    # every face gets its own three vertices: glTF stores colours per vertex, and shared vertices
+    # would blend the colours of neighbouring faces (a wall's two sides, a part and its neighbour)
+    verts = mesh.vertices[mesh.triangles].reshape(-1, 3).astype(np.float64)
+    faces = np.arange(len(verts), dtype=np.int64).reshape(-1, 3)
+    return trimesh.Trimesh(vertices=verts, faces=faces, vertex_colors=np.repeat(rgba, 3, axis=0), process=False)
