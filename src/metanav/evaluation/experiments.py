@@ -81,9 +81,15 @@ def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]]
     plot_configurations(by_name, out / "sr_spl_by_configuration.png", title=title)
     plot_calls(by_name, out / "calls_per_episode.png")
     n = {s["episodes"] for _, s in rows}
+    subtasks = {s["subtasks"] for _, s in rows}
+    first = rows[0][1]
+    st = first["settings"]
     text = (
-        f"# {title}\n\n{table}\n\nEach row: {', '.join(map(str, sorted(n)))} episodes (the same ones), "
-        "mean [95% bootstrap CI over episodes].\n\n"
+        f"# {title}\n\n{table}\n\nEach row: {', '.join(map(str, sorted(n)))} episodes (the same ones; "
+        f"{', '.join(map(str, sorted(subtasks)))} subtasks), mean [95% bootstrap CI over episodes]. "
+        f"Preset `{first['preset']}`, reasoning `{first['reasoning']}`, perception `{first['perception']}`, "
+        f"≤ {st['max_steps']} steps per subtask, success radius {st['success_radius_m']} m, data: {st['data']}, "
+        f"seed {st['seed']}.\n\n"
         f"{extra_md}![SR/SPL by configuration](sr_spl_by_configuration.png)\n\n"
         "![calls per episode](calls_per_episode.png)\n"
     )
