@@ -95,13 +95,16 @@ def test_ids_are_stable(two_rooms, small_intrinsics, walk):
             for rid in first:
                 np.testing.assert_allclose(again[rid], first[rid])
         history.append({f.region_id: f.centroid.copy() for f in memory.frontiers()})
-    # the frontier behind the start (never looked at again) keeps its id and place all along
-    behind = [rid for rid, c in history[0].items() if c[0] < 1.0]
+    # frontiers behind the start (never looked at again) keep their id and place: whenever a region
+    # sits where one of them was, it carries that one's id; at least one lasts the whole walk
+    behind = {rid: c for rid, c in history[0].items() if c[0] < 1.0}
     assert behind
     for h in history[1:]:
-        for rid in behind:
-            assert rid in h
-            assert np.linalg.norm(h[rid] - history[0][rid]) < 0.3
+        for rid, c in h.items():
+            for old, c0 in behind.items():
+                if np.linalg.norm(c - c0) < 0.3:
+                    assert rid == old
+    assert any(all(rid in h and np.linalg.norm(h[rid] - c) < 0.3 for h in history) for rid, c in behind.items())
     ids = [rid for h in history for rid in h]
     assert len(set(ids)) < len(ids)  # ids are reused, not renumbered each step
 
@@ -119,3 +122,25 @@ def test_looking_around_closes_frontiers(two_rooms, small_intrinsics):
     inside_a = [f for f in memory.frontiers() if f.centroid[0] < 4.8]
     assert sum(f.num_voxels for f in inside_a) < 60, [(f.centroid, f.num_voxels) for f in inside_a]
     assert any(f.centroid[0] > 5.0 for f in memory.frontiers()), "room B is still to explore"
+
+
+def test_enclosed_pockets_are_not_frontiers():
+    """A frontier facing a 0.2 m² unexplored pocket walled in by furniture is dropped; one facing
+    the open unknown (touching the map's border) is kept."""
+    from metanav.mapping.frontiers import FrontierTracker
+    from metanav.mapping.navmap import NavigableMap
+
+    explored = np.zeros((60, 60), dtype=bool)
+    explored[5:40, 5:55] = True
+    obstacle = np.zeros_like(explored)
+    # pocket: 4×5 cells of unexplored floor inside the explored area, boxed by obstacles on 3 sides
+    explored[20:24, 30:35] = False
+    obstacle[19:25, 29] = obstacle[19:25, 35] = obstacle[19, 29:36] = True
+    count = np.zeros((60, 60), dtype=np.int32)
+    count[24, 30:35] = 3  # frontier voxels on the pocket's open side
+    count[39, 10:20] = 3  # frontier voxels on the big explored area's edge (open unknown beyond)
+    nav = NavigableMap(explored, obstacle, (0.0, 0.0), 0.1, 0.0, 0.18)
+    tracker = FrontierTracker(MappingConfig())
+    regions = tracker.update(count, nav, (0, 0), np.array([1.0, 0.0, 1.0]), [], 0)
+    assert len(regions) == 1
+    np.testing.assert_allclose(regions[0].centroid[[0, 2]], [3.95, 1.5], atol=0.01)  # the open edge

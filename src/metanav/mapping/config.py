@@ -41,6 +41,9 @@ class MappingConfig:
     # --- frontiers -------------------------------------------------------------------------------
     frontier_band_height_m: float = 1.5  # frontier voxels are searched from the floor to this height
     min_frontier_cells: int = 4  # regions with fewer floor cells (0.04 m² at 0.1 m) are noise
+    # A region whose unexplored side is an enclosed pocket smaller than this (behind a sofa, a corner
+    # between furniture) is not worth a trip: going there reveals less than a doormat's area.
+    min_unexplored_beyond_m2: float = 0.5
     frontier_match_distance_m: float = 1.5  # a region within this of an old one's centroid keeps its id
     # --- object-centric semantic map -------------------------------------------------------------
     object_voxel_m: float = 0.05  # resolution of the object point sets (finer than the TSDF)

@@ -4,7 +4,9 @@ The voxel kernel counts, per floor cell, the frontier voxels in the walkable ban
 ``frontier_band_height_m``). A floor cell is a frontier cell when it has such voxels, is not an
 obstacle, touches explored floor and touches unexplored floor — the last two keep only the boundary
 of the explored area (a free voxel beside a table's unseen underside is not a place to explore).
-Frontier cells are grouped into 8-connected regions (``scipy.ndimage.label``), small ones dropped,
+Frontier cells are grouped into 8-connected regions (``scipy.ndimage.label``); small ones and
+those beyond which only a small enclosed pocket of unexplored floor lies (behind a sofa, in a
+corner: less than ``min_unexplored_beyond_m2``) are dropped,
 and each region gets a navigable approach point reachable from the agent (regions with none are
 dropped: the agent cannot go there).
 
@@ -113,6 +115,7 @@ class FrontierTracker:
         if n == 0:
             self.tracked = []
             return []
+        pocket = self._unexplored_pocket_sizes(navmap)
         reach = navmap.reachable_from(agent_position)
         nearest_reach = None
         if reach.any():
@@ -128,6 +131,8 @@ class FrontierTracker:
             cells = np.argwhere(local) + np.array([sl[0].start, sl[1].start])
             if len(cells) < cfg.min_frontier_cells or nearest_reach is None:
                 continue
+            if self._beyond_cells(cells, pocket) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2:
+                continue  # only a small enclosed pocket (behind a sofa, a corner) lies beyond it
             world = navmap.cells_to_world(cells)
             centroid = world.mean(axis=0)
             # approach: the reachable navigable cell nearest to the region cell nearest the centroid
@@ -152,6 +157,30 @@ class FrontierTracker:
             new.append((region, keys))
         self._match(new, observations, step)
         return self.regions()
+
+    @staticmethod
+    def _unexplored_pocket_sizes(navmap: NavigableMap) -> np.ndarray:
+        """Per floor cell: the size (cells) of the 8-connected unexplored area it belongs to; areas
+        touching the grid border are unbounded (inf), since the unknown continues beyond it."""
+        unexplored = ~navmap.explored & ~navmap.obstacle
+        labels, n = ndimage.label(unexplored, structure=_EIGHT)
+        sizes = np.bincount(labels.ravel(), minlength=n + 1).astype(np.float64)
+        border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+        sizes[border] = np.inf
+        sizes[0] = 0.0
+        return sizes[labels]
+
+    @staticmethod
+    def _beyond_cells(cells: np.ndarray, pocket: np.ndarray) -> float:
+        """Largest unexplored area adjacent to a region's cells."""
+        best = 0.0
+        h, w = pocket.shape
+        for di in (-1, 0, 1):
+            for dk in (-1, 0, 1):
+                i = np.clip(cells[:, 0] + di, 0, h - 1)
+                k = np.clip(cells[:, 1] + dk, 0, w - 1)
+                best = max(best, float(pocket[i, k].max()))
+        return best
 
     # --- tracking --------------------------------------------------------------------------------
     def _match(self, new: list[tuple[FrontierRegion, np.ndarray]], observations: list[Observation], step: int) -> None:
