@@ -116,8 +116,10 @@ def plot_calls(summaries: Mapping[str, Mapping[str, Any]], path: Path) -> Path:
         ax.text(i, total, f"{total:.1f}", ha="center", va="bottom", fontsize=8)
     ax.set_ylabel("calls per episode")
     ax.set_title("model calls per episode by kind")
-    ax.legend(frameon=False, fontsize=8)
+    ax.legend(frameon=False, fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.tick_params(axis="x", rotation=25)
+    for label in ax.get_xticklabels():
+        label.set_horizontalalignment("right")
     ax.grid(axis="y", alpha=0.3)
     return _save(fig, path)
 
