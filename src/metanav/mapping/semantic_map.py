@@ -396,26 +396,32 @@ class SemanticMap:
 
     # --- pruning ---------------------------------------------------------------------------------
     def _clearly_visible(self, objs: list[_Object], obs: Observation) -> np.ndarray:
-        """Per object: its centre projects well inside the image, unoccluded (the depth there is
-        within the object's half size), and it would be big enough (≥ 12 px) to detect."""
+        """Per object: a detector could not have missed it in this view — its whole box projects
+        inside the image (5 % margin), in range, at least 20 px across, and the depth at its centre
+        pixel shows the object itself (within its half size), not something in front of it."""
         cfg = self.config
-        t_cam_world = np.linalg.inv(obs.camera_pose)
-        centres = np.array([o.centroid for o in objs])
-        extent = np.array([float(np.max(o.bbox_max - o.bbox_min)) for o in objs])
-        pc = centres @ t_cam_world[:3, :3].T + t_cam_world[:3, 3]
-        z = pc[:, 2]
         k = obs.intrinsics
-        ok = (z > cfg.min_depth_m) & (z <= cfg.max_depth_m)
-        zs = np.where(ok, z, 1.0)
-        u = k.fx * pc[:, 0] / zs + k.cx
-        v = k.fy * pc[:, 1] / zs + k.cy
-        ok &= (u >= 0.1 * k.width) & (u < 0.9 * k.width) & (v >= 0.1 * k.height) & (v < 0.9 * k.height)
-        ok &= extent * k.fx / zs >= 12.0
-        ui = np.clip(u.astype(int), 0, k.width - 1)
-        vi = np.clip(v.astype(int), 0, k.height - 1)
+        t_cam_world = np.linalg.inv(obs.camera_pose)
+        lo = np.array([o.bbox_min for o in objs])
+        hi = np.array([o.bbox_max for o in objs])
+        centres = (lo + hi) / 2.0
+        extent = np.max(hi - lo, axis=1)
+        corners = np.stack([np.where(np.array(bits, bool), hi, lo) for bits in np.ndindex(2, 2, 2)], axis=1)
+        pc = corners @ t_cam_world[:3, :3].T + t_cam_world[:3, 3]  # (N, 8, 3)
+        z = pc[..., 2]
+        ok = np.all((z > cfg.min_depth_m) & (z <= cfg.max_depth_m), axis=1)
+        zs = np.where(z > cfg.min_depth_m, z, 1.0)
+        u = k.fx * pc[..., 0] / zs + k.cx
+        v = k.fy * pc[..., 1] / zs + k.cy
+        ok &= np.all((u >= 0.05 * k.width) & (u < 0.95 * k.width) & (v >= 0.05 * k.height) & (v < 0.95 * k.height), axis=1)
+        ok &= (u.max(axis=1) - u.min(axis=1) >= 20.0) | (v.max(axis=1) - v.min(axis=1) >= 20.0)
+        cc = centres @ t_cam_world[:3, :3].T + t_cam_world[:3, 3]
+        zc = np.where(cc[:, 2] > cfg.min_depth_m, cc[:, 2], 1.0)
+        ui = np.clip((k.fx * cc[:, 0] / zc + k.cx).astype(int), 0, k.width - 1)
+        vi = np.clip((k.fy * cc[:, 1] / zc + k.cy).astype(int), 0, k.height - 1)
         d = obs.depth[vi, ui].astype(np.float64)
         with np.errstate(invalid="ignore"):
-            ok &= np.isfinite(d) & (d > 0) & (np.abs(d - z) <= np.maximum(0.3, 0.5 * extent))
+            ok &= np.isfinite(d) & (d > 0) & (np.abs(d - zc) <= np.maximum(0.3, 0.5 * extent))
         return ok
 
     def _count_misses(self, observations: list[Observation], seen: set[int]) -> None:
