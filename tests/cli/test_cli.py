@@ -88,3 +88,12 @@ def test_real_files_switch_to_habitat_and_fail_clearly_without_it(capsys, tmp_pa
     assert not (tmp_path / "real").exists()
     rc, _, err = _run(capsys, "eval", "--benchmark", "goat", "--data", str(tmp_path / "nowhere"), "--out", str(tmp_path / "r2"))
     assert rc == 2 and "does not exist" in err
+
+
+def test_openai_without_key_fails_before_any_episode(capsys, tmp_path, monkeypatch):
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    monkeypatch.delenv("OPENAI_BASE_URL", raising=False)
+    rc, _, err = _run(capsys, "eval", "--reasoning", "openai", "--episodes", "1", "--workers", "2",
+                      "--out", str(tmp_path / "oa"))
+    assert rc == 2 and "OPENAI_API_KEY" in err
+    assert not (tmp_path / "oa").exists()

@@ -122,6 +122,10 @@ class DefaultFactory:
                 import_habitat_sim()
             except ImportError as exc:
                 raise ConfigError(f"eval.env=habitat (real benchmark files) needs habitat-sim: {exc}") from exc
+        if config.reasoning.backend != "offline":
+            # Cheap for remote backends (no request is sent): a missing key or URL fails here, once,
+            # instead of in every worker. The offline backend is skipped: it would load MiniLM twice.
+            self.make_backend(config).close()
 
     def make_env(self, config: MetaNavConfig) -> Any:
         if env_kind(config) == "embedded":
