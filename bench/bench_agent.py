@@ -52,8 +52,9 @@ def main() -> None:
         slow = _score(frontiers, visited, steps, n_p, s_sem, pos, episodic_penalty_loop)
         if not np.allclose(fast, slow, rtol=1e-10, atol=1e-12):
             raise SystemExit("vectorised and loop U disagree")
-        vec = _median_ms(lambda: _score(frontiers, visited, steps, n_p, s_sem, pos, episodic_penalty), 50)
-        loop = _median_ms(lambda: _score(frontiers, visited, steps, n_p, s_sem, pos, episodic_penalty_loop), 5)
+        args = (frontiers, visited, steps, n_p, s_sem, pos)
+        vec = _median_ms(lambda a=args: _score(*a, episodic_penalty), 50)
+        loop = _median_ms(lambda a=args: _score(*a, episodic_penalty_loop), 5)
         print(f"{n_f:>9} {n_p:>10} {vec:>14.3f} {loop:>9.2f} {loop / vec:>8.0f}x")
 
 

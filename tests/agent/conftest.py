@@ -9,8 +9,9 @@ Only the tests use the simulator; the agent still sees observations only.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pytest
@@ -125,7 +126,7 @@ def small_config(agent: str, *overrides: str) -> Any:
 @pytest.fixture
 def crafted_env(monkeypatch: pytest.MonkeyPatch):
     """Factory: ``crafted_env(world, config)`` → the real EmbeddedEnv, serving the crafted world."""
-    import metanav.envs.embedded as embedded
+    from metanav.envs import embedded
 
     def make(world: World, config: Any) -> Any:
         monkeypatch.setattr(embedded, "world_for_config", lambda seed, cfg: world)

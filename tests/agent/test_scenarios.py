@@ -8,6 +8,8 @@ lacks, a target behind a wall, a backend that fails every call).
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,6 @@ from metanav.agent import build_agent
 from metanav.evaluation.runner import run_episode
 from metanav.perception import build_perception
 from metanav.types import ActionKind, GoalType, Instruction
-
 
 
 def _run(crafted_env, backend_factory, world, episode, agent_name, *overrides):
@@ -99,7 +100,7 @@ def test_fixed_interval_cuts_scoring_calls(crafted_env, offline_backend_factory)
     # plus replans when the committed frontier was explored away; still well under step-wise
     assert meta_calls <= 0.6 * stepwise_calls
     scored_steps = [d["step"] for d in decisions]
-    assert all(b - a <= 3 for a, b in zip(scored_steps, scored_steps[1:]))  # never more than N_replan apart
+    assert all(b - a <= 3 for a, b in itertools.pairwise(scored_steps))  # never more than N_replan apart
 
 
 def test_known_target_is_reached_without_frontier_scoring(crafted_env, offline_backend_factory) -> None:

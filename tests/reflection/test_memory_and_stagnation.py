@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+import itertools
+from collections.abc import Sequence
 
 import numpy as np
 import pytest
@@ -101,7 +102,7 @@ def test_cooldown_is_respected() -> None:
     flat = [10.0] * 12  # every gain is 0 from t1 on
     fired = _run(d, flat)
     assert fired == [2, 6, 10]  # first after N_stag = 2 low steps, then every T_cool = 4 steps
-    assert all(b - a >= 4 for a, b in zip(fired, fired[1:]))
+    assert all(b - a >= 4 for a, b in itertools.pairwise(fired))
 
 
 def test_negative_gain_counts_as_low() -> None:

@@ -18,16 +18,18 @@ The agent sees only observations, detections and its own map; it never touches t
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from metanav.agent.base import AgentReport, MapSnapshot
-from metanav.planning.planner import FrontierPlanner, PlanDecision
+from metanav.planning.planner import FrontierPlanner
 from metanav.reasoning.base import (
     AnswerRequest,
     FrontierScoringRequest,
@@ -135,7 +137,7 @@ def walk_along(path: Sequence[np.ndarray], max_distance: float) -> np.ndarray:
     if not pts:
         raise ValueError("cannot walk along an empty path")
     left = float(max_distance)
-    for a, b in zip(pts, pts[1:]):
+    for a, b in itertools.pairwise(pts):
         seg = _floor_distance(a, b)
         if seg >= left and seg > 1e-9:
             return a + (b - a) * (left / seg)
@@ -357,9 +359,8 @@ class MetaNavAgent:
                 self.stagnation.rebase(self._volume)
                 return action
         # Phase 2: stagnation detection and reflection
-        if self.config.reflection.enabled:
-            if self.stagnation.update(self._volume, self._t):
-                self._reflect(position)
+        if self.config.reflection.enabled and self.stagnation.update(self._volume, self._t):
+            self._reflect(position)
         # Phase 3: history-aware frontier selection (+ fixed-interval execution)
         return self._phase3(position)
 
@@ -418,11 +419,11 @@ class MetaNavAgent:
         approach, path = self._approach_path(position, obj)
         if path is None or approach is None:
             return self._give_up_goal(position, obj, distance, "no path to it on the agent's map")
-        if _floor_distance(position, approach) <= 0.25:
-            if distance <= 1.5 * float(self.config.agent.stop_radius_m) or goal.stalled_steps > 1:
-                return self._finish(
-                    position, f"at the best approach point of {obj.category} {obj.object_id} ({distance:.2f} m)"
-                )
+        at_approach = _floor_distance(position, approach) <= 0.25
+        if at_approach and (distance <= 1.5 * float(self.config.agent.stop_radius_m) or goal.stalled_steps > 1):
+            return self._finish(
+                position, f"at the best approach point of {obj.category} {obj.object_id} ({distance:.2f} m)"
+            )
         if goal.stalled_steps > int(self.config.agent.approach_patience_steps):
             return self._give_up_goal(position, obj, distance, f"no progress for {goal.stalled_steps} steps")
         waypoint = self._next_waypoint(position, path)

@@ -15,7 +15,7 @@ any kind and the agent decides which backend serves it.
 from __future__ import annotations
 
 from collections import deque
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 

@@ -12,7 +12,7 @@ the :class:`~metanav.reflection.memory.EpisodicMemory` summarizer signature.
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
