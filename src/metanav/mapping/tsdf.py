@@ -26,10 +26,11 @@ re-allocates (with slack) when a view leaves it, so the house extent never has t
 from __future__ import annotations
 
 import math
+import os
 import warnings
 
 import numpy as np
-from numba import njit
+from numba import njit as _numba_njit
 
 from metanav.mapping.config import MappingConfig
 from metanav.types import CameraIntrinsics
@@ -40,6 +41,23 @@ UNKNOWN = -1
 
 # numba's TBB layer is too old on some machines; numba falls back to another layer on its own.
 warnings.filterwarnings("ignore", message=".*TBB threading layer.*")
+
+
+def _cache_is_writable() -> bool:
+    """numba caches compiled kernels next to this file or in the user's cache dir; where neither
+    is writable (a read-only install, no home) it would raise, so compile in memory instead."""
+    candidates = [os.environ.get("NUMBA_CACHE_DIR"), os.path.dirname(os.path.abspath(__file__)),
+                  os.path.expanduser("~/.cache")]
+    return any(c and os.path.isdir(c) and os.access(c, os.W_OK) for c in candidates)
+
+
+_CACHE = _cache_is_writable()
+
+
+def njit(*args: object, **kwargs: object):
+    """``numba.njit`` with ``cache`` only where a cache directory is writable."""
+    kwargs["cache"] = kwargs.get("cache", True) and _CACHE
+    return _numba_njit(*args, **kwargs)
 
 
 # --------------------------------------------------------------------------------------------------
