@@ -150,3 +150,17 @@ def test_bad_config_is_rejected() -> None:
         FrontierPlanner(PlannerConfig(replan_interval=0), None)
     with pytest.raises(ValueError, match="scoring function"):
         FrontierPlanner(PlannerConfig(selection="utility"), None)
+
+
+def test_a_vanished_frontier_is_followed_when_it_moved() -> None:
+    scorer = FixedScorer({1: 0.9, 2: 0.2, 5: 0.9})
+    planner = FrontierPlanner(PlannerConfig(replan_interval=3, follow_radius_m=2.0), scorer)
+    m = StraightLineMap()
+    planner.step(0, np.zeros(3), [_frontier(1, 5.0, 0.0), _frontier(2, -5.0, 0.0)], m, *NO_VISITS)
+    # the map re-segmented frontier 1 as the agent walked: id 5, 1.2 m further on
+    d = planner.step(1, np.array([1.0, 0, 0]), [_frontier(5, 6.2, 0.0), _frontier(2, -5.0, 0.0)], m, *NO_VISITS)
+    assert scorer.calls == 1 and d.frontier_id == 5 and d.step == 0
+    np.testing.assert_allclose(d.target, [6.2, 0.0, 0.0])
+    # explored away with nothing near its place: a replan
+    d = planner.step(2, np.array([2.0, 0, 0]), [_frontier(2, -5.0, 0.0)], m, *NO_VISITS)
+    assert scorer.calls == 2 and "gone" in d.reason

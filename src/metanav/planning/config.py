@@ -30,6 +30,11 @@ class PlannerConfig:
     # A waypoint counts as reached within this 2D distance of the frontier's approach point; the
     # paper re-queries the VLM "when the frontier is reached". 0.5 m = half a step.
     reach_radius_m: float = 0.5
+    # When the committed frontier's id disappears (the map re-segmented it as the agent walked in),
+    # the nearest current frontier whose centroid lies within this distance of the old one is taken
+    # as the same frontier, moved: the commitment continues without a model call (the paper re-asks
+    # only when the interval expires or the frontier is reached). Farther: it was explored → replan.
+    follow_radius_m: float = 2.0
     # Waypoints the agent failed to reach (no path on its map, or blocked twice in a row) are skipped
     # for this many steps, then may be tried again (the map may have opened a way meanwhile).
     unreachable_ttl_steps: int = 15

@@ -158,7 +158,7 @@ class FrontierPlanner:
         cur = self.current
         if cur is None:
             return "no waypoint"
-        if cur.frontier_id not in by_id:
+        if cur.frontier_id not in by_id and not self._follow(cur, by_id):
             return f"frontier {cur.frontier_id} explored or gone"
         if t - self._committed_at >= int(self.config.replan_interval):
             return f"N_replan={self.config.replan_interval} steps elapsed"
@@ -167,6 +167,19 @@ class FrontierPlanner:
         if float(np.linalg.norm(gap)) <= float(self.config.reach_radius_m):
             return f"frontier {cur.frontier_id} reached"
         return ""
+
+    def _follow(self, cur: PlanDecision, by_id: dict[int, FrontierRegion]) -> bool:
+        """Re-attach the commitment to the frontier that took over from the vanished one, if any."""
+        old = np.asarray(cur.look_at, dtype=np.float64)[[0, 2]]
+        best, best_d = None, float(self.config.follow_radius_m)
+        for fid, f in by_id.items():
+            d = float(np.linalg.norm(np.asarray(f.centroid, dtype=np.float64)[[0, 2]] - old))
+            if d <= best_d:
+                best, best_d = fid, d
+        if best is None:
+            return False
+        cur.frontier_id = best
+        return True
 
     def _distances(
         self, position: np.ndarray, frontiers: Sequence[FrontierRegion], navmap: DistanceMap | None
