@@ -4,9 +4,10 @@ The voxel kernel counts, per floor cell, the frontier voxels in the walkable ban
 ``frontier_band_height_m``). A floor cell is a frontier cell when it has such voxels, is not an
 obstacle, touches explored floor and touches unexplored floor — the last two keep only the boundary
 of the explored area (a free voxel beside a table's unseen underside is not a place to explore).
-Frontier cells are grouped into 8-connected regions (``scipy.ndimage.label``); small ones and
-those beyond which only a small enclosed pocket of unexplored floor lies (behind a sofa, in a
-corner: less than ``min_unexplored_beyond_m2``) are dropped,
+Frontier cells are grouped into 8-connected regions (``scipy.ndimage.label``); small ones are
+dropped, and so are new ones beyond which only a small enclosed pocket of unexplored floor lies
+(behind a sofa, in a corner: less than ``min_unexplored_beyond_m2``; a region already tracked keeps
+its id while its pocket shrinks, so a committed frontier does not vanish under the planner),
 and each region gets a navigable approach point reachable from the agent (regions with none are
 dropped: the agent cannot go there).
 
@@ -121,7 +122,7 @@ class FrontierTracker:
         if reach.any():
             dist, nearest_reach = ndimage.distance_transform_edt(~reach, return_indices=True)
         max_approach_cells = max(2.0, 1.5 / navmap.resolution_m)
-        new: list[tuple[FrontierRegion, np.ndarray]] = []
+        new: list[tuple[FrontierRegion, np.ndarray, bool]] = []
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
         objects = ndimage.find_objects(labels)
         for lab, sl in enumerate(objects, start=1):
@@ -131,8 +132,9 @@ class FrontierTracker:
             cells = np.argwhere(local) + np.array([sl[0].start, sl[1].start])
             if len(cells) < cfg.min_frontier_cells or nearest_reach is None:
                 continue
-            if self._beyond_cells(cells, pocket) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2:
-                continue  # only a small enclosed pocket (behind a sofa, a corner) lies beyond it
+            # only a small enclosed pocket (behind a sofa, a corner) lies beyond it: not a new
+            # frontier; one already tracked keeps its id while it shrinks (no churn for the planner)
+            pocketed = self._beyond_cells(cells, pocket) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2
             world = navmap.cells_to_world(cells)
             centroid = world.mean(axis=0)
             # approach: the reachable navigable cell nearest to the region cell nearest the centroid
@@ -154,7 +156,7 @@ class FrontierTracker:
                 last_seen_step=step,
             )
             keys = frontier_cell_keys(cells, cell_offset)
-            new.append((region, keys))
+            new.append((region, keys, pocketed))
         self._match(new, observations, step)
         return self.regions()
 
@@ -183,7 +185,12 @@ class FrontierTracker:
         return best
 
     # --- tracking --------------------------------------------------------------------------------
-    def _match(self, new: list[tuple[FrontierRegion, np.ndarray]], observations: list[Observation], step: int) -> None:
+    def _match(
+        self, new: list[tuple[FrontierRegion, np.ndarray, bool]], observations: list[Observation], step: int
+    ) -> None:
+        """Give each new region the id of the old one it overlaps most, else of the nearest old
+        centroid within ``frontier_match_distance_m``, else a fresh id. Pocketed regions survive
+        only through an overlap with a tracked one."""
         old = self.tracked
         pairs = []
         if old and new:
@@ -191,7 +198,7 @@ class FrontierTracker:
             all_lab = np.concatenate([np.full(len(t.cells), b) for b, t in enumerate(old)])
             order = np.argsort(all_keys, kind="stable")
             sorted_keys, sorted_lab = all_keys[order], all_lab[order]
-            for a, (_, keys) in enumerate(new):
+            for a, (_, keys, _) in enumerate(new):
                 pos = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
                 hit = sorted_keys[pos] == keys
                 counts = np.bincount(sorted_lab[pos[hit]], minlength=len(old))
@@ -203,8 +210,8 @@ class FrontierTracker:
                 assigned[a] = b
                 used_old.add(b)
         limit = self.config.frontier_match_distance_m
-        for a, (region, _) in enumerate(new):
-            if a in assigned:
+        for a, (region, _, pocketed) in enumerate(new):
+            if a in assigned or pocketed:
                 continue
             best, best_d = None, limit
             for b, t in enumerate(old):
@@ -219,7 +226,9 @@ class FrontierTracker:
         tracked: list[_Tracked] = []
         scaled: dict[int, np.ndarray] = {}
         inverses = [np.linalg.inv(o.camera_pose) for o in observations]
-        for a, (region, keys) in enumerate(new):
+        for a, (region, keys, pocketed) in enumerate(new):
+            if pocketed and a not in assigned:
+                continue
             item = _Tracked(region, keys)
             if a in assigned:
                 prev = old[assigned[a]]
