@@ -140,3 +140,14 @@ def test_bad_navmap_settings(small_world):
         NavMap(small_world.house, resolution_m=0.0, mesh=small_world.mesh)
     with pytest.raises(ValueError, match="at least one goal"):
         small_world.navmap.geodesic_distance(np.zeros(3), [])
+
+
+@pytest.mark.parametrize("seed", [0, 7, 11])
+def test_every_door_is_passable(seed: int):
+    """Furniture never cuts a door (and the rooms behind it) off the navigable component."""
+    from metanav.config import load_config
+    from metanav.sim.world import world_for_config
+
+    world = world_for_config(seed, load_config("fast"))
+    for door in world.house.doors:
+        assert world.navmap.is_navigable(door.position), (seed, door)

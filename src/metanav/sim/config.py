@@ -31,6 +31,7 @@ class SimConfig:
     narrow_door_prob: float = 0.2
     loop_door_prob: float = 0.35  # extra door between adjacent rooms: loops, not only a tree
     corridor_door_skip_prob: float = 0.15  # a room entered only through its neighbour (when still connected)
+    passage_radius_m: float = 0.22  # every door stays reachable for agents up to this radius (default 0.18)
     prior_violation_prob: float = 0.3  # per room, one object outside its usual room: priors usually hold (~98%)
     navmap_resolution_m: float = 0.05  # grid cell of the navigable map: 5 cm keeps narrow doors open
     # Episodes (metanav.sim.episodes)
