@@ -65,11 +65,15 @@ def _check_reachable(episodes, config):
         nav = world_for_config(seed_from_scene_id(ep.scene_id), config).navmap
         start = ep.start.position
         assert nav.is_navigable(start)
+        from_start = nav.distance_field([start])  # one field: every view point's distance from the start
         for sub in ep.subtasks:
-            for goal in sub.goals:
-                for vp in goal.view_points:
-                    d = nav.geodesic_distance(start, [vp])
-                    assert math.isfinite(d) and d >= np.hypot(*(vp - start)[[0, 2]]) - 1e-9
+            points = [vp for goal in sub.goals for vp in goal.view_points]
+            if not points:
+                continue
+            assert all(nav.is_navigable(vp) and math.isfinite(from_start[nav.to_cell(vp)]) for vp in points)
+            d = nav.geodesic_distance(start, points)
+            straight = min(np.hypot(*(vp - start)[[0, 2]]) for vp in points)
+            assert math.isfinite(d) and d >= straight - 1e-9
 
 
 @pytest.mark.parametrize("benchmark", ["goat", "ovon", "ovon_synonyms", "eqa"])
