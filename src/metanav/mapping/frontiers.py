@@ -116,7 +116,8 @@ class FrontierTracker:
         if n == 0:
             self.tracked = []
             return []
-        pocket = self._unexplored_pocket_sizes(navmap)
+        # per cell: the largest unexplored area in its 3×3 neighbourhood (what lies beyond it)
+        beyond = ndimage.maximum_filter(self._unexplored_pocket_sizes(navmap), size=3, mode="nearest")
         reach = navmap.reachable_from(agent_position)
         nearest_reach = None
         if reach.any():
@@ -134,7 +135,7 @@ class FrontierTracker:
                 continue
             # only a small enclosed pocket (behind a sofa, a corner) lies beyond it: not a new
             # frontier; one already tracked keeps its id while it shrinks (no churn for the planner)
-            pocketed = self._beyond_cells(cells, pocket) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2
+            pocketed = float(beyond[cells[:, 0], cells[:, 1]].max()) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2
             world = navmap.cells_to_world(cells)
             centroid = world.mean(axis=0)
             # approach: the reachable navigable cell nearest to the region cell nearest the centroid
@@ -171,18 +172,6 @@ class FrontierTracker:
         sizes[border] = np.inf
         sizes[0] = 0.0
         return sizes[labels]
-
-    @staticmethod
-    def _beyond_cells(cells: np.ndarray, pocket: np.ndarray) -> float:
-        """Largest unexplored area adjacent to a region's cells."""
-        best = 0.0
-        h, w = pocket.shape
-        for di in (-1, 0, 1):
-            for dk in (-1, 0, 1):
-                i = np.clip(cells[:, 0] + di, 0, h - 1)
-                k = np.clip(cells[:, 1] + dk, 0, w - 1)
-                best = max(best, float(pocket[i, k].max()))
-        return best
 
     # --- tracking --------------------------------------------------------------------------------
     def _match(
