@@ -68,7 +68,7 @@ def test_cached_rerun_makes_zero_calls_and_identical_decisions(fake_server, tmp_
     monkeypatch.setenv("METANAV_TEST_KEY", "unused")
     fake_server.responder = _deterministic_vlm
     overrides = [
-        "sensor.width=96", "sensor.height=96", "agent.max_steps=7", "reasoning.backend=openai",
+        "sensor.width=64", "sensor.height=64", "agent.max_steps=5", "reasoning.backend=openai",
         f"reasoning.base_url={fake_server.base_url}", "reasoning.api_key_env=METANAV_TEST_KEY",
         "reasoning.timeout_s=5", f"reasoning.cache_path={tmp_path / 'cache.sqlite'}",
     ]

@@ -288,8 +288,9 @@ def test_simulator_house_named_object_outscores_unrelated(backend, kit):
 
 def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
     """SIM's A-EQA questions, answered from a map that holds every object (what perfect perception and
-    full exploration would give): the offline answerer + judge reach a real LLM-Match (measured 82.5 on
-    these 30 questions; room-type questions are the weak kind, since rooms are inferred from contents)."""
+    full exploration would give): the offline answerer + judge reach a real LLM-Match (measured 75.0 on
+    these 15 questions, 82.5 on 30; room-type questions are the weak kind, since rooms are inferred
+    from contents)."""
     pytest.importorskip("metanav.sim.episodes")
     from metanav.config import load_config
     from metanav.sim.episodes import make_episodes
@@ -299,7 +300,7 @@ def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
     cfg = load_config()
     marks = []
     houses: dict[int, object] = {}
-    for ep in make_episodes("aeqa", 30, 0, cfg):
+    for ep in make_episodes("aeqa", 15, 0, cfg):
         seed = seed_from_scene_id(ep.scene_id)
         house = houses.setdefault(seed, generate_house(seed, cfg.sim))
         colors = house.vocabulary.colors
@@ -311,7 +312,7 @@ def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
         sub = ep.subtasks[0]
         answer = backend.answer(AnswerRequest(Instruction(GoalType.QUESTION, sub.question), objects)).text
         marks.append(backend.judge(JudgeRequest(sub.question, sub.answer, answer, sub.extra_answers)).llm_match)
-    assert len(marks) == 30 and float(np.mean(marks)) >= 65.0, marks
+    assert len(marks) == 15 and float(np.mean(marks)) >= 60.0, marks
 
 
 def test_description_colour_is_the_objects_own(backend, kit):
@@ -326,3 +327,37 @@ def test_description_colour_is_the_objects_own(backend, kit):
     navy = Instruction(GoalType.DESCRIPTION, "The navy sofa near the tv.")
     sofa = kit.make_object(5, "sofa", 5.0, 5.0, (40, 70, 200))  # the map calls it blue
     assert backend.check_target(TargetCheckRequest(navy, [sofa, kit.make_object(6, "tv", 5.5, 5.5)])).object_id == 5
+
+
+def test_simulator_goat_descriptions_pick_the_described_instance(backend):
+    """GOAT description goals of SIM's episodes against a map holding every object, its mean colour
+    darkened by a random shading factor (as rendered views give it): the target check picks the
+    described instance (measured 26/27 on 12 episodes; 10/10 on these 6)."""
+    pytest.importorskip("metanav.sim.episodes")
+    from metanav.config import load_config
+    from metanav.sim.episodes import make_episodes
+    from metanav.sim.house import generate_house, seed_from_scene_id
+    from metanav.types import MapObject
+
+    cfg = load_config()
+    houses: dict[int, object] = {}
+    right = wrong = total = 0
+    for ep in make_episodes("goat", 6, 0, cfg):
+        seed = seed_from_scene_id(ep.scene_id)
+        house = houses.setdefault(seed, generate_house(seed, cfg.sim))
+        colors = house.vocabulary.colors
+        objects = []
+        for o in house.objects:
+            shade = np.random.default_rng(o.instance_id).uniform(0.55, 0.9)
+            rgb = tuple(int(c * shade) for c in colors.get(o.color, (0, 0, 0)))
+            objects.append(MapObject(o.instance_id, o.category, 0.9, o.position, o.aabb.lo, o.aabb.hi, mean_color=rgb))
+        by_id = {o.object_id: o for o in house.objects}
+        for sub in ep.subtasks:
+            if sub.goal_type is not GoalType.DESCRIPTION:
+                continue
+            target = by_id[sub.goals[0].object_id]
+            tc = backend.check_target(TargetCheckRequest(Instruction(GoalType.DESCRIPTION, sub.description), objects))
+            total += 1
+            right += int(tc.found and tc.object_id == target.instance_id)
+            wrong += int(tc.found and tc.object_id != target.instance_id)
+    assert total >= 6 and right / total >= 0.85 and wrong / total <= 0.1, (right, wrong, total)

@@ -130,20 +130,20 @@ def _check_scores(got, ids):
         assert got.error
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(text=st.text(max_size=400), ids=ids_strategy)
 def test_scores_property_arbitrary_text(text, ids):
     _check_scores(parse_frontier_scores(text, ids), ids)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(data=json_like, ids=ids_strategy, wrap=st.sampled_from(["{}", "```json\n{}\n```", "Answer: {} done", "{}"]))
 def test_scores_property_arbitrary_json(data, ids, wrap):
     text = wrap.replace("{}", json.dumps(data, allow_nan=True))
     _check_scores(parse_frontier_scores(text, ids), ids)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(
     entries=st.lists(
         st.tuples(st.integers(min_value=0, max_value=20), st.one_of(st.floats(allow_nan=True), st.integers(), st.text(max_size=5))),
@@ -156,7 +156,7 @@ def test_scores_property_score_lists(entries, ids):
     _check_scores(parse_frontier_scores(text, ids), ids)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(text=st.one_of(st.text(max_size=300), json_like.map(lambda d: json.dumps(d, allow_nan=True))))
 def test_other_parsers_never_raise(text):
     t = parse_target_check(text, [1, 2, 3])

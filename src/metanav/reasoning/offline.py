@@ -210,8 +210,9 @@ COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour w
 def color_agrees(obj: MapObject, wanted: list[str]) -> bool | None:
     """Whether the object's colour fits one of the ``wanted`` colour words; None without information.
 
-    Tolerant on purpose: a rendered navy sofa's mean RGB is dark and bluish, so "navy", "blue" and
-    "black" all rank near it; "red" does not."""
+    Tolerant on purpose: colour words are ranked by :func:`_shaded_distance` to the object's RGB and
+    the 4 nearest agree — a rendered navy sofa is dark and bluish, so "navy", "blue" and "black" rank
+    near it; "red" does not."""
     wanted = [w for w in wanted if w in COLOR_RGB]
     if not wanted:
         return None
@@ -222,8 +223,15 @@ def color_agrees(obj: MapObject, wanted: list[str]) -> bool | None:
     else:
         return None
     names = [n for n in COLOR_RGB if n != "gray"]
-    ranked = sorted(names, key=lambda n: float(np.sum((rgb - np.asarray(COLOR_RGB[n])) ** 2)))[:COLOR_TOLERANCE_RANK]
-    return any(("grey" if w == "gray" else w) in ranked for w in wanted)
+    ranked = sorted(names, key=lambda n: _shaded_distance(rgb, np.asarray(COLOR_RGB[n], dtype=np.float64)))
+    return any(("grey" if w == "gray" else w) in ranked[:COLOR_TOLERANCE_RANK] for w in wanted)
+
+
+def _shaded_distance(observed: np.ndarray, reference: np.ndarray) -> float:
+    """RGB distance after the best brightness factor in [0.45, 1.25]: a mapped mean colour is the
+    object's colour times the shading, so a beige table in shadow is still beige, not grey."""
+    scale = float(np.clip(observed @ reference / max(float(reference @ reference), 1e-9), 0.45, 1.25))
+    return float(np.sum((observed - scale * reference) ** 2))
 
 
 def colors_before(goal: str, category: str, window: int = 3) -> list[str]:
