@@ -361,3 +361,13 @@ def test_simulator_goat_descriptions_pick_the_described_instance(backend):
             right += int(tc.found and tc.object_id == target.instance_id)
             wrong += int(tc.found and tc.object_id != target.instance_id)
     assert total >= 6 and right / total >= 0.85 and wrong / total <= 0.1, (right, wrong, total)
+
+
+def test_question_goals_explore_toward_the_questions_object(backend, kit):
+    objects, frontiers = kit.living_scene()
+    ins = Instruction(GoalType.QUESTION, "What color is the tv in the living room?")
+    res = backend.score_frontiers(FrontierScoringRequest(ins, frontiers, objects))
+    assert res.best() == 1  # the frontier by the tv and sofa
+    from metanav.reasoning.offline import question_focus
+
+    assert question_focus("How many pictures are there in the kitchen?") == "pictures kitchen"

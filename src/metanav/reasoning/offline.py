@@ -331,6 +331,8 @@ class OfflineBackend:
         """The scoring rule (module docstring), exposed for tests and the benchmark."""
         c = self.config
         goal = goal_text(request.instruction, request.goal_detections)
+        if request.instruction.goal_type is GoalType.QUESTION:
+            goal = question_focus(goal)
         ctx = frontier_context(request, c.context_radius_m)
         voxels = np.array([max(1, f.num_voxels) for f in request.frontiers], dtype=np.float64)
         size_norm = voxels / voxels.max() if len(voxels) else voxels
@@ -650,6 +652,20 @@ def _token_f1(ref: str, cand: str) -> float:
         return 0.0
     p, rc = common / len(c), common / len(r)
     return 2 * p * rc / (p + rc)
+
+
+QUESTION_WORDS = frozenset(
+    ("how", "many", "much", "color", "colour", "material", "made", "which", "where", "who", "why", "when",
+     "anywhere", "house", "home", "does", "do", "can", "has", "have", "top", "kind", "type")
+)
+
+
+def question_focus(question: str) -> str:
+    """The content words of a question ("How many pictures are there in the kitchen?" → "pictures
+    kitchen"): what exploration should look for, without the question's template words, whose
+    similarity to every object would blur the scores."""
+    words = [w for w in _words(question) if w not in _STOP and w not in QUESTION_WORDS]
+    return " ".join(words) or question
 
 
 def _objects_on(support: MapObject, objects: list[MapObject]) -> list[MapObject]:
