@@ -404,10 +404,11 @@ class MetaNavAgent:
         assert goal is not None
         obj = next((o for o in self._objects if int(o.object_id) == goal.object_id), None)
         if obj is None:
-            self._fail(f"localized object {goal.object_id} left the map (merged or pruned); exploring again")
+            self._fail(f"localized object {goal.object_id} left the map (merged, pruned or rebuilt); re-checking")
             self._goal = None
             self._checked_signature = None
-            return None
+            self._last_check_step = None  # ask again at once: the target may be there under a new id
+            return self._phase1(position)
         distance = _distance_to_box(position, obj)
         navmap = self.map.navmap
         if distance <= float(self.config.agent.stop_radius_m) and line_of_sight(navmap, position, obj):
