@@ -180,7 +180,7 @@ def test_persistent_failure_falls_back_bounded(fake_server, kit, caplog):
     with caplog.at_level(logging.DEBUG):
         res = backend.score_frontiers(req)
     assert res.status == "fallback" and set(res.scores.values()) == {0.5}
-    assert fake_server.count == 4 and res.api_requests == 0 and res.attempts == 0  # 1 + max_retries
+    assert fake_server.count == 4 == res.api_requests and res.attempts == 0  # 1 + max_retries, no answer
     assert len(sleeps) == 3 and all(0.0 < d <= 0.05 for d in sleeps)
     assert "HTTP 500" in res.error
     snap = backend.ledger.snapshot()
@@ -191,7 +191,7 @@ def test_persistent_failure_falls_back_bounded(fake_server, kit, caplog):
 def test_client_errors_are_not_retried(fake_server, kit):
     fake_server.push(("status", 401))
     res = make_backend(fake_server).score_frontiers(scoring_request(kit, with_views=False))
-    assert res.status == "fallback" and fake_server.count == 1 and "401" in res.error
+    assert res.status == "fallback" and fake_server.count == 1 == res.api_requests and "401" in res.error
 
 
 def test_server_without_json_mode_is_handled(fake_server, kit):

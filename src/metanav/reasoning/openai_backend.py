@@ -77,6 +77,10 @@ MAX_ANSWER_VIEWS = 6  # views sent with an EQA answer
 class TransportError(ReasoningError):
     """The endpoint gave no usable completion after the bounded retries (or a non-retryable error)."""
 
+    def __init__(self, message: str, requests: int = 0) -> None:
+        super().__init__(message)
+        self.requests = requests  # HTTP requests spent before giving up (for the ledger)
+
 
 @dataclass
 class _Completion:
@@ -242,7 +246,7 @@ class OpenAIBackend:
                     params = {k: v for k, v in params.items() if k != "response_format"}
                     continue
                 if exc.status_code < 500 and exc.status_code not in (408, 409):
-                    raise TransportError(f"{kind}: endpoint refused the request ({last})") from None
+                    raise TransportError(f"{kind}: endpoint refused the request ({last})", sent) from None
                 hint = retry_after_s(getattr(exc.response, "headers", None))
             except openai.APITimeoutError:
                 last = f"timeout after {c.timeout_s:g} s"
@@ -254,7 +258,7 @@ class OpenAIBackend:
                 delay = self._backoff(attempt, hint)
                 log.warning("%s request failed (%s); retry %d/%d in %.2f s", kind, last, attempt + 1, c.max_retries, delay)
                 self._sleep(delay)
-        raise TransportError(f"{kind}: no completion after {sent} requests (last: {last})")
+        raise TransportError(f"{kind}: no completion after {sent} requests (last: {last})", sent)
 
     def _complete(self, kind: str, model: str, messages: list[dict[str, Any]], json_mode: bool) -> _Completion:
         params = self._params(model, json_mode)
@@ -302,6 +306,8 @@ class OpenAIBackend:
                 comp = self._complete(kind, model, conversation, json_mode)
             except (TransportError, BudgetExhausted) as exc:
                 problems.append(str(exc))
+                info.api_requests += int(getattr(exc, "requests", 0))
+                all_cached = False
                 break
             info.attempts += 1
             info.api_requests += comp.requests
