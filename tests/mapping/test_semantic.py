@@ -101,3 +101,15 @@ def test_masks_on_invalid_depth_give_no_object(two_rooms, small_intrinsics):
     memory = SpatialMemory(MappingConfig())
     memory.update([obs], [[det]])
     assert memory.objects() == []
+
+
+def test_compiled_histogram_matches_the_reference():
+    from metanav.mapping.semantic_map import HIST_BINS, _hsv_histogram, color_histogram
+
+    rng = np.random.default_rng(1)
+    img = rng.integers(0, 256, size=(40, 50, 3), dtype=np.uint8)
+    img[:5] = 128  # grey pixels (no hue)
+    ys, xs = np.nonzero(rng.random((40, 50)) < 0.3)
+    hist, mean = _hsv_histogram(img, ys.astype(np.int64), xs.astype(np.int64), *HIST_BINS)
+    np.testing.assert_allclose(hist, color_histogram(img[ys, xs]), atol=1e-12)
+    np.testing.assert_allclose(mean, img[ys, xs].mean(axis=0), atol=1e-9)

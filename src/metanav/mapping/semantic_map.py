@@ -32,6 +32,7 @@ import numpy as np
 
 from metanav.mapping.config import MappingConfig
 from metanav.mapping.frontiers import downscale
+from metanav.mapping.tsdf import njit
 from metanav.types import Detection, MapObject, Observation
 
 HIST_BINS = (8, 3, 3)  # hue × saturation × value
@@ -70,6 +71,61 @@ def color_histogram(pixels: np.ndarray) -> np.ndarray:
     flat = (hb * HIST_BINS[1] + sb) * HIST_BINS[2] + vb
     hist = np.bincount(flat, minlength=int(np.prod(HIST_BINS))).astype(np.float64)
     return hist / hist.sum()
+
+
+@njit(cache=True)
+def _gather_mask(mask, y0, y1, x0, x1, stride, depth, dmin, dmax):  # pragma: no cover - numba
+    """Mask pixels on a ``stride`` grid of the box: (rows, cols, depths) of those with valid depth,
+    and how many mask samples there were (valid depth or not)."""
+    n_max = ((y1 - y0 + stride - 1) // stride) * ((x1 - x0 + stride - 1) // stride)
+    ys = np.empty(n_max, dtype=np.int64)
+    xs = np.empty(n_max, dtype=np.int64)
+    ds = np.empty(n_max, dtype=np.float64)
+    n, samples = 0, 0
+    for v in range(y0, y1, stride):
+        for u in range(x0, x1, stride):
+            if not mask[v, u]:
+                continue
+            samples += 1
+            d = depth[v, u]
+            if d >= dmin and d <= dmax:  # rejects NaN too
+                ys[n], xs[n], ds[n] = v, u, d
+                n += 1
+    return ys[:n], xs[:n], ds[:n], samples
+
+
+@njit(cache=True)
+def _hsv_histogram(rgb, ys, xs, nh, ns, nv):  # pragma: no cover - numba
+    """Same bins as :func:`color_histogram`, straight from the image; also the mean colour."""
+    hist = np.zeros(nh * ns * nv, dtype=np.float64)
+    mean = np.zeros(3, dtype=np.float64)
+    for n in range(len(ys)):
+        r = rgb[ys[n], xs[n], 0] / 255.0
+        g = rgb[ys[n], xs[n], 1] / 255.0
+        b = rgb[ys[n], xs[n], 2] / 255.0
+        mean[0] += r
+        mean[1] += g
+        mean[2] += b
+        mx = max(r, g, b)
+        delta = mx - min(r, g, b)
+        sat = delta / mx if mx > 0 else 0.0
+        hue = 0.0
+        if delta > 1e-9:
+            if mx == r:
+                hue = ((g - b) / delta) % 6.0
+            elif mx == g:
+                hue = (b - r) / delta + 2.0
+            else:
+                hue = (r - g) / delta + 4.0
+        hue /= 6.0
+        hb = min(int(hue * nh), nh - 1)
+        sb = min(int(sat * ns), ns - 1)
+        vb = min(int(mx * nv), nv - 1)
+        hist[(hb * ns + sb) * nv + vb] += 1.0
+    if len(ys) > 0:
+        hist /= len(ys)
+        mean *= 255.0 / len(ys)
+    return hist, mean
 
 
 def histogram_similarity(a: np.ndarray, b: np.ndarray) -> float:
@@ -186,15 +242,10 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
         return None
     # stride the bbox first, so a 1280² mask costs what a 100² one does
     stride = max(1, int(np.floor(np.sqrt((y1 - y0) * (x1 - x0) / config.max_points_per_detection))))
-    ys, xs = np.nonzero(det.mask[y0:y1:stride, x0:x1:stride])
-    area = len(ys) * stride * stride  # mask pixels (estimated when strided)
-    if len(ys) < config.min_object_points:
-        return None
-    ys, xs = ys * stride + y0, xs * stride + x0
-    d = obs.depth[ys, xs].astype(np.float64)
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(d) & (d >= config.min_depth_m) & (d <= config.max_depth_m)
-    ys, xs, d = ys[ok], xs[ok], d[ok]
+    ys, xs, d, samples = _gather_mask(
+        det.mask, int(y0), int(y1), int(x0), int(x1), stride, obs.depth, float(config.min_depth_m), float(config.max_depth_m)
+    )
+    area = samples * stride * stride  # mask pixels (estimated when strided)
     if len(d) < config.min_object_points:
         return None
     keep = _largest_depth_segment(d)
@@ -206,8 +257,8 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
     world = cam @ obs.camera_pose[:3, :3].T + obs.camera_pose[:3, 3]
     keys = voxel_keys(world, config.object_voxel_m)
     points = keys_to_points(keys, config.object_voxel_m)
-    pixels = obs.rgb[ys[:: max(1, len(ys) // 800)], xs[:: max(1, len(xs) // 800)]]  # ≤ ~800 for colour
-    mean = tuple(int(c) for c in pixels.mean(axis=0).round())
+    hist, mean_rgb = _hsv_histogram(np.ascontiguousarray(obs.rgb), ys, xs, *HIST_BINS)
+    mean = tuple(int(c) for c in mean_rgb.round())
     h, w = obs.depth.shape
     pad_x, pad_y = max(2, (x1 - x0) // 8), max(2, (y1 - y0) // 8)
     crop = obs.rgb[max(0, y0 - pad_y) : min(h, y1 + pad_y), max(0, x0 - pad_x) : min(w, x1 + pad_x)]
@@ -219,7 +270,7 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
         confidence=float(det.confidence),
         points=points,
         keys=keys,
-        histogram=color_histogram(pixels),
+        histogram=hist,
         mean_color=mean,  # type: ignore[arg-type]
         crop=downscale(crop, config.best_view_size),
         view_score=score,
