@@ -307,6 +307,10 @@ class MetaNavAgent:
         self._add_latency("perception", (time.perf_counter() - t0) * 1000.0)
         if not self.config.agent.spatial_memory:
             self.map.reset()  # "w/o spatial memory": only this step's views make the map
+            # object ids restart with every rebuild, so a target must be localized again each step
+            self._goal = None
+            self._checked_signature = None
+            self._last_check_step = None
         self.map.update(observations, detections)
         timings = dict(getattr(self.map, "timings_ms", {}) or {})
         for key in _MAP_TIMINGS:
