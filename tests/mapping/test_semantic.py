@@ -113,3 +113,15 @@ def test_compiled_histogram_matches_the_reference():
     hist, mean = _hsv_histogram(img, ys.astype(np.int64), xs.astype(np.int64), *HIST_BINS)
     np.testing.assert_allclose(hist, color_histogram(img[ys, xs]), atol=1e-12)
     np.testing.assert_allclose(mean, img[ys, xs].mean(axis=0), atol=1e-9)
+
+
+def test_boxes_outside_the_image_are_clamped(two_rooms, small_intrinsics):
+    obs = two_rooms.observe(np.array([3.0, 0.0, 1.0]), yaw_towards([3, 0, 1], two_rooms.object_centers[1]), small_intrinsics)
+    det = next(d for d in build_perception(PerceptionConfig(), two_rooms.categories).detect(obs) if d.category == "chair")
+    inside = make_proposal(det, obs, MappingConfig())
+    x0, y0, x1, y1 = det.bbox
+    wild = Detection(det.category, det.confidence, det.mask, bbox=(x0 - 500, y0 - 500, x1 + 900, y1 + 900))
+    clamped = make_proposal(wild, obs, MappingConfig())
+    assert inside is not None and clamped is not None
+    np.testing.assert_allclose(clamped.centroid, inside.centroid, atol=0.1)
+    assert make_proposal(Detection("chair", 0.9, det.mask, bbox=(-20, -20, -5, -5)), obs, MappingConfig()) is None

@@ -237,13 +237,17 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
     """Back-project a detection's mask; None when too few valid depth points remain."""
     if det.mask.shape != obs.depth.shape:
         raise ValueError(f"detection mask {det.mask.shape} does not match the depth image {obs.depth.shape}")
-    x0, y0, x1, y1 = det.bbox
+    h, w = obs.depth.shape
+    # the box comes from the backend: clamp it to the image (the compiled gather does no bounds checks)
+    x0, y0, x1, y1 = (int(v) for v in det.bbox)
+    x0, x1 = max(0, min(x0, w)), max(0, min(x1, w))
+    y0, y1 = max(0, min(y0, h)), max(0, min(y1, h))
     if x1 <= x0 or y1 <= y0:
         return None
     # stride the bbox first, so a 1280² mask costs what a 100² one does
     stride = max(1, int(np.floor(np.sqrt((y1 - y0) * (x1 - x0) / config.max_points_per_detection))))
     ys, xs, d, samples = _gather_mask(
-        det.mask, int(y0), int(y1), int(x0), int(x1), stride, obs.depth, float(config.min_depth_m), float(config.max_depth_m)
+        np.ascontiguousarray(det.mask), y0, y1, x0, x1, stride, obs.depth, float(config.min_depth_m), float(config.max_depth_m)
     )
     area = samples * stride * stride  # mask pixels (estimated when strided)
     if len(d) < config.min_object_points:
@@ -259,7 +263,6 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
     points = keys_to_points(keys, config.object_voxel_m)
     hist, mean_rgb = _hsv_histogram(np.ascontiguousarray(obs.rgb), ys, xs, *HIST_BINS)
     mean = tuple(int(c) for c in mean_rgb.round())
-    h, w = obs.depth.shape
     pad_x, pad_y = max(2, (x1 - x0) // 8), max(2, (y1 - y0) // 8)
     crop = obs.rgb[max(0, y0 - pad_y) : min(h, y1 + pad_y), max(0, x0 - pad_x) : min(w, x1 + pad_x)]
     # a good view: large in the image, confident, not cut by the image border
