@@ -4,7 +4,8 @@ Reference measured in the same run: a brute-force numpy ray–triangle intersect
 over every triangle, chunked) on the same house and camera, i.e. what rendering costs without
 Open3D's BVH. It is timed at a small image and reported per ray, so the comparison is rays/second.
 
-Run: ``.venv/bin/python bench/bench_sim.py`` (about a minute on 2 cores).
+Run: ``.venv/bin/python bench/bench_sim.py`` (about a minute on 2 cores). Wall times depend on what
+else runs on the machine; the CPU column (all threads of this process) much less so.
 """
 
 from __future__ import annotations
@@ -33,14 +34,20 @@ def rss_mb() -> float:
         return int(fh.read().split()[1]) * resource.getpagesize() / 1e6
 
 
+CPU_MS: list[float] = []  # process CPU time (all threads) of the last timed() call, ms
+
+
 def timed(fn, repeats: int) -> tuple[float, object]:
-    """Median wall time (ms) of ``repeats`` calls after one warm-up call."""
+    """Median wall time (ms) of ``repeats`` calls after one warm-up call; the median process CPU time
+    (all threads, less sensitive to other users of the shared cores) goes to ``CPU_MS``."""
     out = fn()
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         out = fn()
         times.append((time.perf_counter() - t) * 1000)
+        cpu.append((time.process_time() - c) * 1000)
+    CPU_MS[:] = [float(np.median(cpu))]
     return float(np.median(times)), out
 
 
@@ -100,9 +107,11 @@ def main() -> None:
     for size in (320, 640, 1280):
         k = CameraIntrinsics.from_hfov(size, size, 120.0)
         ms, _ = timed(lambda k=k: renderer.render(t_wc, k, 10.0), 5)
+        cpu = CPU_MS[0]
         cast_ms, _ = timed(lambda k=k: renderer.cast(camera_rays(t_wc, k)), 5)
         per_ray[size] = cast_ms / size**2
-        print(f"  {size:5d}²: {ms:7.1f} ms per view (ray cast alone {cast_ms:6.1f} ms, shading/ids {ms - cast_ms:6.1f} ms)")
+        print(f"  {size:5d}²: {ms:7.1f} ms per view, CPU {cpu:7.1f} ms over all threads "
+              f"(ray cast alone {cast_ms:6.1f} ms, shading/ids {ms - cast_ms:6.1f} ms)")
     k320 = CameraIntrinsics.from_hfov(320, 320, 120.0)
     k1280 = CameraIntrinsics.from_hfov(1280, 1280, 120.0)
     ms320, _ = timed(lambda: renderer.render(t_wc, k320, 10.0), 3)
