@@ -680,10 +680,7 @@ class MetaNavAgent:
         self._open_entry = None
         if not self.config.reflection.episodic_memory:
             return
-        t0 = time.perf_counter()
-        summarized = self.memory.add(cur)
-        if summarized:
-            self._add_latency("summary_wall", (time.perf_counter() - t0) * 1000.0)
+        if self.memory.add(cur):  # B_st was full: summarized into S_lt (latency: the ledger's)
             self._decision("summary", None, self.memory.long_term[:300])
 
     def _remember_action(self, position: np.ndarray, action: Action) -> None:
