@@ -298,7 +298,7 @@ def _question(world: World, goals: _Goals, rng: np.random.Generator, valid: dict
     """One question with its answer and the objects (or room) that show it; None if the draw fails."""
     house = world.house
     vocab = house.vocabulary
-    kind = str(rng.choice(["color", "material", "count", "location", "existence", "on_top"]))
+    kind = str(rng.choice(["color", "material", "count", "location", "existence", "on_top", "color_check", "largest"]))
     objs = [o for lst in valid.values() for o in lst]
     obj = objs[int(rng.integers(len(objs)))]
     room = house.rooms[obj.room_id]
@@ -314,6 +314,30 @@ def _question(world: World, goals: _Goals, rng: np.random.Generator, valid: dict
         else:
             q, a, cat = f"What material is the {obj.category} in {where} made of?", obj.material, "attribute recognition"
         return {"question": q, "answer": a, "category": cat, "objects": [obj], "room": None, "class": obj.category, "extra": []}
+    unique_room = sum(r.room_type == room.room_type for r in house.rooms) == 1
+    if kind == "color_check":  # yes / no about an attribute: half the time the colour is another one
+        if len(in_room) != 1 or not unique_room:
+            return None
+        asked = obj.color
+        if rng.random() < 0.5:
+            others = [c for c in vocab.category(obj.category).colors if c != obj.color]
+            if not others:
+                return None
+            asked = others[int(rng.integers(len(others)))]
+        q = f"Is the {obj.category} in {where} {asked}?"
+        return {"question": q, "answer": "yes" if asked == obj.color else "no", "category": "attribute recognition",
+                "objects": [obj], "room": None, "class": obj.category, "extra": []}
+    if kind == "largest":  # the biggest piece of furniture by footprint, when it clearly is
+        floor = sorted((o for o in house.objects if o.room_id == room.room_id and o.placement in ("wall", "free")
+                        and not vocab.category(o.category).walkable), key=lambda o: -float(o.dims[0] * o.dims[2]))
+        if not unique_room or len(floor) < 2 or floor[0].dims[0] * floor[0].dims[2] < 1.3 * floor[1].dims[0] * floor[1].dims[2]:
+            return None
+        big = floor[0]
+        if not goals.view_points(big):
+            return None
+        q = f"What is the largest piece of furniture in {where}?"
+        return {"question": q, "answer": big.category, "category": "object recognition", "objects": [big], "room": None,
+                "class": big.category, "extra": list(vocab.category(big.category).synonyms)}
     if kind == "count":
         same_type_rooms = [r for r in house.rooms if r.room_type == room.room_type]
         if len(same_type_rooms) != 1 or not all(goals.view_points(o) for o in in_room):
