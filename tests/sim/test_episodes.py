@@ -101,11 +101,13 @@ def test_ovon_synonyms_ask_for_a_synonym(small_config):
 
 
 def test_eqa_answers_follow_the_house(small_config):
-    eps = make_episodes("eqa", 3, 0, small_config)
-    world = world_for_config(0, small_config)
-    by_id = {o.object_id: o for o in world.house.objects}
+    eps = make_episodes("eqa", 3, 0, small_config) + make_episodes("eqa", 3, 4, small_config)
+    kinds = set()
     for ep in eps:
+        world = world_for_config(seed_from_scene_id(ep.scene_id), small_config)
+        by_id = {o.object_id: o for o in world.house.objects}
         sub = ep.subtasks[0]
+        kinds.add(sub.question.split(" ")[0])
         assert sub.goal_type == GoalType.QUESTION and sub.question and sub.answer
         assert ep.reference_path_length is not None and ep.reference_path_length > 0
         obj = by_id.get(sub.target_object_id or "")
@@ -115,6 +117,13 @@ def test_eqa_answers_follow_the_house(small_config):
             assert sub.answer == world.house.rooms[obj.room_id].room_type
         elif sub.question.startswith("How many"):
             assert int(sub.answer) >= 1
+        elif sub.question.startswith("Is the"):
+            assert sub.answer == ("yes" if sub.question.endswith(f" {obj.color}?") else "no")
+        elif sub.question.startswith("What is the largest"):
+            assert sub.answer == obj.category
+        elif sub.question.startswith("Is there"):
+            assert sub.answer in ("yes", "no")
+    assert len(kinds) >= 3  # several kinds of question
 
 
 def test_description_and_image_goals_name_one_instance(small_config):
