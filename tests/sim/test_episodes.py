@@ -117,12 +117,12 @@ def test_eqa_answers_follow_the_house(small_config):
             assert sub.answer == world.house.rooms[obj.room_id].room_type
         elif sub.question.startswith("How many"):
             assert int(sub.answer) >= 1
-        elif sub.question.startswith("Is the"):
+        elif sub.question.startswith("Is there"):
+            assert sub.answer in ("yes", "no")
+        elif sub.question.startswith("Is the "):
             assert sub.answer == ("yes" if sub.question.endswith(f" {obj.color}?") else "no")
         elif sub.question.startswith("What is the largest"):
             assert sub.answer == obj.category
-        elif sub.question.startswith("Is there"):
-            assert sub.answer in ("yes", "no")
     assert len(kinds) >= 3  # several kinds of question
 
 
