@@ -101,13 +101,13 @@ def test_ovon_synonyms_ask_for_a_synonym(small_config):
 
 
 def test_eqa_answers_follow_the_house(small_config):
-    eps = make_episodes("eqa", 3, 0, small_config) + make_episodes("eqa", 3, 4, small_config)
+    eps = make_episodes("eqa", 6, 0, small_config) + make_episodes("eqa", 6, 4, small_config)
     kinds = set()
     for ep in eps:
         world = world_for_config(seed_from_scene_id(ep.scene_id), small_config)
         by_id = {o.object_id: o for o in world.house.objects}
         sub = ep.subtasks[0]
-        kinds.add(sub.question.split(" ")[0])
+        kinds.add(" ".join(sub.question.split(" ")[:2]))
         assert sub.goal_type == GoalType.QUESTION and sub.question and sub.answer
         assert ep.reference_path_length is not None and ep.reference_path_length > 0
         obj = by_id.get(sub.target_object_id or "")
