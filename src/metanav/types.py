@@ -387,7 +387,7 @@ class Subtask:
 class Episode:
     """A benchmark episode: a scene, a start pose and one or more chained subtasks.
 
-    ``scene_id`` names an HM3D scene for the real stack, or an embedded house as ``embedded:<seed>``.
+    ``scene_id`` names an HM3D scene for the real stack, or an embedded house as ``embedded/seed-<seed:05d>``.
     ``reference_path_length`` is EQA's human path length L for LLM-SPL.
     """
 
