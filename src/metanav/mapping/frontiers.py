@@ -49,6 +49,21 @@ def downscale(rgb: np.ndarray, longest: int) -> np.ndarray:
     return np.ascontiguousarray(rgb[::f, ::f]) if f > 1 else rgb.copy()
 
 
+def _nearest_true(mask: np.ndarray, i: int, k: int, radius: float) -> tuple[int, int] | None:
+    """The True cell of ``mask`` nearest to (i, k) within ``radius`` cells (a windowed search: one
+    region needs a 31×31 window, not a distance transform of the whole map)."""
+    r = int(np.ceil(radius))
+    i0, k0 = max(i - r, 0), max(k - r, 0)
+    found = np.argwhere(mask[i0 : i + r + 1, k0 : k + r + 1])
+    if len(found) == 0:
+        return None
+    d2 = (found[:, 0] + i0 - i) ** 2 + (found[:, 1] + k0 - k) ** 2
+    best = int(np.argmin(d2))
+    if d2[best] > radius * radius:
+        return None
+    return int(found[best, 0] + i0), int(found[best, 1] + k0)
+
+
 def view_score(obs: Observation, point: np.ndarray, t_cam_world: np.ndarray | None = None) -> float:
     """How squarely a view looks at a world point: in (0.01, 1] when the point projects into the
     image (1 at the centre), else at most 0.01 by how well the camera faces it (so every region gets
@@ -119,9 +134,6 @@ class FrontierTracker:
         # per cell: the largest unexplored area in its 3×3 neighbourhood (what lies beyond it)
         beyond = ndimage.maximum_filter(self._unexplored_pocket_sizes(navmap), size=3, mode="nearest")
         reach = navmap.reachable_from(agent_position)
-        nearest_reach = None
-        if reach.any():
-            dist, nearest_reach = ndimage.distance_transform_edt(~reach, return_indices=True)
         max_approach_cells = max(2.0, 1.5 / navmap.resolution_m)
         new: list[tuple[FrontierRegion, np.ndarray, bool]] = []
         sizes = np.bincount(labels.ravel(), minlength=n + 1)
@@ -131,7 +143,7 @@ class FrontierTracker:
                 continue
             local = labels[sl] == lab
             cells = np.argwhere(local) + np.array([sl[0].start, sl[1].start])
-            if len(cells) < cfg.min_frontier_cells or nearest_reach is None:
+            if len(cells) < cfg.min_frontier_cells:
                 continue
             # only a small enclosed pocket (behind a sofa, a corner) lies beyond it: not a new
             # frontier; one already tracked keeps its id while it shrinks (no churn for the planner)
@@ -140,9 +152,10 @@ class FrontierTracker:
             centroid = world.mean(axis=0)
             # approach: the reachable navigable cell nearest to the region cell nearest the centroid
             anchor = cells[int(np.argmin(((world - centroid) ** 2).sum(axis=1)))]
-            if dist[anchor[0], anchor[1]] > max_approach_cells:
-                continue
-            ai, ak = nearest_reach[0, anchor[0], anchor[1]], nearest_reach[1, anchor[0], anchor[1]]
+            approach = _nearest_true(reach, int(anchor[0]), int(anchor[1]), max_approach_cells)
+            if approach is None:
+                continue  # nothing reachable within 1.5 m: the agent cannot go there
+            ai, ak = approach
             r = navmap.resolution_m
             lo = np.array([world[:, 0].min() - r / 2, navmap.floor_y, world[:, 2].min() - r / 2])
             hi = np.array([world[:, 0].max() + r / 2, navmap.floor_y + cfg.frontier_band_height_m, world[:, 2].max() + r / 2])
