@@ -175,6 +175,16 @@ def test_eqa_answers_from_the_map(backend, kit, question, answer):
     assert res.text == answer
 
 
+def test_eqa_room_and_size_questions(backend, kit):
+    objects, _ = kit.living_scene()
+    big = kit.make_object(30, "wardrobe", 0.8, -5.2)
+    big.bbox_min, big.bbox_max = big.centroid - np.array([1.0, 1.0, 0.4]), big.centroid + np.array([1.0, 1.0, 0.4])
+    ask = lambda q, objs: backend.answer(AnswerRequest(Instruction(GoalType.QUESTION, q), objs)).text
+    assert ask("In which room is the toilet?", objects) == "bathroom"
+    assert ask("In which room is the kitchen island?", objects) == "kitchen"  # not mapped: guessed from its name
+    assert ask("What is the largest piece of furniture in the bedroom?", objects + [big]) == "wardrobe"
+
+
 def test_eqa_unanswerable_falls_back(backend):
     res = backend.answer(AnswerRequest(Instruction(GoalType.QUESTION, "What time is it?"), []))
     assert res.text == "I don't know" and res.status == "fallback"
@@ -288,8 +298,8 @@ def test_simulator_house_named_object_outscores_unrelated(backend, kit):
 
 def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
     """SIM's A-EQA questions, answered from a map that holds every object (what perfect perception and
-    full exploration would give): the offline answerer + judge reach a real LLM-Match (measured 75.0 on
-    these 15 questions, 82.5 on 30; room-type questions are the weak kind, since rooms are inferred
+    full exploration would give): the offline answerer + judge reach a real LLM-Match (measured 80.0 on
+    these 15 questions, 78.3 on 30; room-type questions are the weak kind, since rooms are inferred
     from contents)."""
     pytest.importorskip("metanav.sim.episodes")
     from metanav.config import load_config
@@ -312,7 +322,7 @@ def test_simulator_aeqa_questions_answered_from_a_complete_map(backend):
         sub = ep.subtasks[0]
         answer = backend.answer(AnswerRequest(Instruction(GoalType.QUESTION, sub.question), objects)).text
         marks.append(backend.judge(JudgeRequest(sub.question, sub.answer, answer, sub.extra_answers)).llm_match)
-    assert len(marks) == 15 and float(np.mean(marks)) >= 60.0, marks
+    assert len(marks) == 15 and float(np.mean(marks)) >= 65.0, marks
 
 
 def test_description_colour_is_the_objects_own(backend, kit):

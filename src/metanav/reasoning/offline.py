@@ -70,6 +70,7 @@ MATERIAL_WORDS = frozenset(
     ("wood", "wooden", "metal", "steel", "iron", "fabric", "leather", "glass", "plastic", "marble", "stone", "ceramic",
      "wicker", "rattan", "velvet")
 )
+ROOM_NAME_BONUS = 0.3  # room inference: the object's own name contains the room's name ("kitchen sink")
 SUBJECT_MIN_SIM = 0.8  # a question's object matched by embedding only (not named) must be this close
 COLOR_WORDS = frozenset(
     ("white", "black", "grey", "gray", "brown", "beige", "red", "blue", "green", "yellow", "orange", "pink", "purple",
@@ -508,14 +509,24 @@ class OfflineBackend:
         """How well each common room type fits the object and its neighbours (within 3 m).
 
         The robot's map has no room labels, so the room is inferred like a person would: a bed and a
-        nightstand make a bedroom. Mean of category↔room-name similarities, the object itself
-        weighted most (62% right on simulator houses with ground-truth objects)."""
+        nightstand make a bedroom (see :meth:`_room_fit`)."""
         near = [obj] + neighbours(obj, objects, ROOM_RADIUS_M)
-        cats = [o.category for o in near]
+        return self._room_fit([o.category for o in near])
+
+    def _room_fit(self, cats: list[str]) -> dict[str, float]:
+        """Room-type scores for categories seen together: per room the best category↔room similarity
+        (measured on SIM houses with every object mapped: 63% right; a weighted mean gave 60%). A room
+        word inside a category name ("KITCHEN sink"; "BATHtub" does not count) adds a strong cue, most
+        for the object itself (the first category)."""
         sims = self.embedder.embed(cats) @ self.embedder.embed(list(ROOM_TYPES)).T
-        w = np.array([1.0] + [0.6] * (len(cats) - 1))
-        mean = (w[:, None] * sims).sum(axis=0) / w.sum()
-        return {room: float(v) for room, v in zip(ROOM_TYPES, mean)}
+        best = sims.max(axis=0)  # the most telling object decides (a toilet makes a bathroom)
+        fit = {room: float(v) for room, v in zip(ROOM_TYPES, best)}
+        for room in ROOM_TYPES:
+            key = [t for t in room.split() if t != "room"]
+            for k, cat in enumerate(cats):
+                if key and all(t in _words(cat) for t in key):
+                    fit[room] += ROOM_NAME_BONUS if k == 0 else ROOM_NAME_BONUS / 3.0
+        return fit
 
     def _in_room(self, subject: list[MapObject], objects: list[MapObject], room: str) -> list[MapObject]:
         """The instances of ``subject`` in the asked room: the group (instances ≤ 3 m apart) that fits
@@ -535,6 +546,9 @@ class OfflineBackend:
         objs = request.objects
         cat, subject = self._subject(q, objs)
         room = next((r for r in ROOM_TYPES if _mentions(ql, r) >= 0), None)
+        extreme = re.search(r"\b(largest|biggest|smallest|tallest)\b", ql)
+        if extreme and (cat is None or re.search(r"\b(furniture|object|thing|item)\b", ql)):
+            return self._extreme_object(objs, room, extreme.group(1))
         yes_no = re.match(r"^\s*(is|are|does|do|can|has|have)\b", ql) is not None
         if room is not None and subject and not re.search(r"\b(which|what) room\b", ql):
             subject = self._in_room(subject, objs, room)
@@ -545,9 +559,28 @@ class OfflineBackend:
         if not subject:
             if yes_no:
                 return "No", "the question's object is not in the map"
+            if re.search(r"\b(which|what) room\b", ql):
+                # not seen: answer from the name alone, as a person would ("kitchen island" → kitchen)
+                focus = " ".join(w for w in question_focus(q).split() if w not in COLOR_WORDS and w != "room")
+                if focus:
+                    fit = self._room_fit([focus])
+                    return max(fit, key=lambda r: fit[r]), f"'{focus}' is not in the map: room guessed from its name"
             return None, "nothing in the map matches the question"
         main = self._main_instance(ql, subject)
         return self._describe_answer(ql, cat, main, objs, yes_no)
+
+    def _extreme_object(self, objects: list[MapObject], room: str | None, word: str) -> tuple[str | None, str]:
+        """"The largest piece of furniture in the bedroom": the biggest (footprint × height) of the
+        objects for which the asked room is among the three likeliest inferred rooms."""
+        pool = objects
+        if room is not None:
+            # rooms are inferred (≈ 60% right), so keep objects for which the room is among the 3 likeliest
+            pool = [o for o in objects if room in sorted((f := self.room_scores(o, objects)), key=lambda r: -f[r])[:3]]
+        if not pool:
+            return None, f"no mapped object is inferred to be in the {room}"
+        sizes = [float(np.prod(np.maximum(o.size, 1e-3))) if word != "tallest" else float(o.size[1]) for o in pool]
+        pick = pool[int(np.argmin(sizes) if word == "smallest" else np.argmax(sizes))]
+        return pick.category, f"{word} of {len(pool)} objects" + (f" inferred to be in the {room}" if room else "")
 
     def _main_instance(self, ql: str, subject: list[MapObject]) -> MapObject:
         """The instance the question means: one of the colour it names, else the best observed."""
