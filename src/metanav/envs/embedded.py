@@ -109,8 +109,12 @@ class EmbeddedEnv:
         if sub.goal_type == GoalType.IMAGE:
             if sub.image_goal is None:
                 raise ValueError(f"episode {episode.episode_id} subtask {subtask_index}: image goal without a camera")
-            rgb, _ = render_image_goal(world, sub.image_goal)
-            return Instruction(GoalType.IMAGE, "Find the object shown in the image.", image=rgb, **common)
+            rgb, instance_ids = render_image_goal(world, sub.image_goal)
+            # the semantic sensor's ids of the goal picture let ground-truth perception read it the way
+            # a detector would read the RGB; they say nothing about where the goal is
+            return Instruction(
+                GoalType.IMAGE, "Find the object shown in the image.", image=rgb, image_semantic=instance_ids, **common
+            )
         return Instruction(GoalType.QUESTION, sub.question or "", **common)
 
     # ---- sensing ------------------------------------------------------------------------------------
