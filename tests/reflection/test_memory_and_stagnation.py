@@ -118,3 +118,21 @@ def test_detector_rejects_bad_input() -> None:
         StagnationDetector(0.5, 1, -1)
     with pytest.raises(ValueError):
         StagnationDetector(0.5, 1, 1).update(float("nan"), 0)
+
+
+def test_reflection_request_without_episodic_memory_has_no_history() -> None:
+    from metanav.reflection.config import ReflectionConfig
+    from metanav.reflection.reflector import Reflector
+    from metanav.types import GoalType, Instruction
+
+    memory = EpisodicMemory(5, None)
+    for s in range(3):
+        memory.add(_entry(s))
+        memory.add_footprint(np.array([s, 0.0, 0.0]), s)
+    instruction = Instruction(GoalType.OBJECT, "Find the bed.", category="bed")
+    args = (instruction, memory, _entry(3), [], np.zeros(3), [0.1, 0.0], [], 4)
+    full = Reflector(None, ReflectionConfig()).build_request(*args)  # type: ignore[arg-type]
+    bare = Reflector(None, ReflectionConfig(episodic_memory=False)).build_request(*args)  # type: ignore[arg-type]
+    assert [e.step for e in full.short_term] == [0, 1, 2, 3] and len(full.visited) == 3
+    assert bare.short_term == [] and bare.long_term_summary == "" and bare.visited == []
+    assert bare.recent_gains == [0.1, 0.0]

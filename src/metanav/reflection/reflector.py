@@ -5,8 +5,8 @@ On a stagnation trigger the agent calls :meth:`Reflector.reflect`; the resulting
 agent puts into every later frontier-scoring request until a newer one replaces it (paper §3.4:
 "R_t is concatenated to the prompt used by the VLM in history-aware heuristic planning").
 
-``episodic_memory=False`` (the "w/o episodic memory" ablation) sends the instruction and the stall
-evidence only: no B_st, no S_lt. :meth:`make_summarizer` adapts the backend's ``summarize`` call to
+``episodic_memory=False`` (the "w/o episodic memory" ablation) sends the instruction, the current
+frontiers and the stall evidence (recent gains) only: no B_st, no S_lt, no footprints. :meth:`make_summarizer` adapts the backend's ``summarize`` call to
 the :class:`~metanav.reflection.memory.EpisodicMemory` summarizer signature.
 """
 
@@ -56,14 +56,17 @@ class Reflector:
         if self.config.episodic_memory:
             short_term = memory.entries + ([open_entry] if open_entry is not None else [])
             long_term = memory.long_term
+            visited = list(memory.visited)
         else:
-            short_term, long_term = [], ""
+            # "reflection without historical context": no B_st, no S_lt and no footprints (P_visited
+            # still feeds p_ep in the planner, which is D2, not the reflection prompt)
+            short_term, long_term, visited = [], "", []
         return ReflectionRequest(
             instruction=instruction,
             long_term_summary=long_term,
             short_term=short_term,
             frontiers=list(frontiers),
-            visited=[p for p in memory.visited],
+            visited=visited,
             agent_position=np.asarray(position, dtype=np.float64),
             recent_gains=[float(g) for g in recent_gains],
             objects=list(objects),
