@@ -160,3 +160,34 @@ def run_walk(scene: BoxScene, intr: CameraIntrinsics, config=None, steps: int | 
 @pytest.fixture(scope="session")
 def walked(two_rooms, small_intrinsics) -> WalkResult:
     return run_walk(two_rooms, small_intrinsics)
+
+
+def build_two_storeys() -> BoxScene:
+    """Room A (x∈[0,5], floor y=0) beside a raised level B (x∈[5,9], floor y=1.0, a solid block),
+    one open space under a 3.5 m ceiling: the agent reaches B as if by stairs (the tests place it).
+    A chair stands on each level."""
+    result = BoxScene(o3d.t.geometry.RaycastingScene(), o3d.geometry.TriangleMesh())
+    grey = (170, 170, 165)
+    parts = [
+        (_box([-0.2, -0.1, -0.2], [5.0, 0.0, 4.2]), 0, (150, 120, 90)),
+        (_box([5.0, -0.1, -0.2], [9.2, 1.0, 4.2]), 0, (120, 140, 110)),  # level B, top at y = 1
+        (_box([-0.2, 3.5, -0.2], [9.2, 3.6, 4.2]), 0, (210, 205, 195)),
+        (_box([-WALL_T, 0, -WALL_T], [9 + WALL_T, 3.5, 0.0]), 0, grey),
+        (_box([-WALL_T, 0, 4.0], [9 + WALL_T, 3.5, 4 + WALL_T]), 0, grey),
+        (_box([-WALL_T, 0, 0.0], [0.0, 3.5, 4.0]), 0, grey),
+        (_box([9.0, 0, 0.0], [9 + WALL_T, 3.5, 4.0]), 0, grey),
+        (_box([1.5, 0.0, 0.5], [2.0, 0.9, 1.0]), 1, (200, 30, 30)),
+        (_box([7.5, 1.0, 3.0], [8.0, 1.9, 3.5]), 2, (200, 30, 30)),
+    ]
+    result.categories = {1: "chair", 2: "chair"}
+    for mesh, iid, color in parts:
+        gid = result.scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh))
+        result.instance_of_geometry[gid] = iid
+        result.color_of_geometry[gid] = color
+        result.mesh += mesh
+    return result
+
+
+@pytest.fixture(scope="session")
+def two_storeys() -> BoxScene:
+    return build_two_storeys()

@@ -34,6 +34,12 @@ class MappingConfig:
     # agent and the goal objects live.
     unknown_region_half_extent_m: float = 20.0
     unknown_region_height_m: float = 2.0
+    # Depth of the region below the first floor. 0 for one-storey houses; for multi-storey scenes
+    # set e.g. below 3.0 and height 5.5, so exploring another storey also shrinks |V_unk|.
+    unknown_region_below_m: float = 0.0
+    # The 2D maps are built for the storey the agent stands on: its floor is the agent's height,
+    # snapped to voxels, once it differs from the last storey's by more than this (stairs, lifts).
+    storey_change_m: float = 0.5
     # --- 2D navigable map at agent height --------------------------------------------------------
     agent_radius_m: float = 0.18  # same as SensorConfig.agent_radius_m (embedded and Habitat agent)
     agent_height_m: float = 1.5  # occupied voxels up to this height block the agent

@@ -99,6 +99,7 @@ class SpatialMemory:
         self.step = int(observations[0].step)
         self.footprints.append(np.asarray(agent, dtype=np.float64).copy())
         vm = self.voxels
+        self._follow_storey(float(agent[1]))
 
         clock.mark()
         depths = [np.ascontiguousarray(o.depth, dtype=np.float32) for o in observations]
@@ -109,11 +110,12 @@ class SpatialMemory:
         clock.mark()
         cfg = self.config
         explored, obstacle, frontier_count = vm.column_maps(
-            cfg.obstacle_min_height_m, cfg.agent_height_m, cfg.frontier_band_height_m
+            cfg.obstacle_min_height_m, cfg.agent_height_m, cfg.frontier_band_height_m, self.floor_y - vm.anchor[1]
         )
         origin = vm.anchor + vm.offset * vm.voxel
+        feet = [p for p in self.footprints if abs(p[1] - self.floor_y) < cfg.storey_change_m]
         self._navmap = NavigableMap(
-            explored, obstacle, (origin[0], origin[2]), vm.voxel, self.floor_y, cfg.agent_radius_m, self.footprints
+            explored, obstacle, (origin[0], origin[2]), vm.voxel, self.floor_y, cfg.agent_radius_m, feet
         )
         clock.mark()
         self.tracker.update(
@@ -124,6 +126,23 @@ class SpatialMemory:
         clock.mark()
         self._unknown_history.append(vm.unknown_volume_m3())
         self.timings_ms, self.cpu_timings_ms = clock.stages(STAGES)
+
+    def _follow_storey(self, agent_y: float) -> None:
+        """Build the 2D maps for the storey the agent is on. The voxel map is one 3D grid for the
+        whole building; only the floor the 2D maps slice at moves (snapped to the voxel grid): at
+        once after a climb of more than ``storey_change_m`` (frontier tracking then restarts:
+        regions of two storeys are not comparable), and to settle on the exact level once the agent
+        stands still in height more than half a voxel off it (the end of a staircase)."""
+        vm = self.voxels
+        assert vm is not None
+        diff = abs(agent_y - self.floor_y)
+        heights = [p[1] for p in self.footprints[-2:]]
+        level = len(heights) == 2 and abs(heights[0] - heights[1]) < 0.02
+        if diff > self.config.storey_change_m:
+            self.tracker.tracked = []
+        elif not (diff > 0.5 * vm.voxel and level):
+            return
+        self.floor_y = float(vm.anchor[1] + round((agent_y - vm.anchor[1]) / vm.voxel) * vm.voxel)
 
     # --- reading the map -------------------------------------------------------------------------
     def _require(self) -> VoxelMap:
@@ -172,7 +191,7 @@ class SpatialMemory:
         """|V_unk| over the fixed region around the first pose (m³); never increases."""
         if self.voxels is None:
             cfg = self.config
-            return (2 * cfg.unknown_region_half_extent_m) ** 2 * cfg.unknown_region_height_m
+            return (2 * cfg.unknown_region_half_extent_m) ** 2 * (cfg.unknown_region_height_m + cfg.unknown_region_below_m)
         return self.voxels.unknown_volume_m3()
 
     @property

@@ -148,7 +148,8 @@ def _column_maps_box(
     frontier voxels in the band, written into the three output grids.
 
     ``floor_j`` is the array layer just above the floor (layer 0); the layer below is the floor
-    itself. Explored = the floor-level voxel was seen free or the floor voxel was seen occupied.
+    itself. Explored = the floor voxel was seen occupied, or the floor-level voxel was seen free
+    and the floor voxel not (free there too means air over a drop: another storey, a stairwell).
     Obstacle = an occupied voxel in layers [obs_j0, obs_j1). Frontier voxels (paper Eq. 2): free
     voxels in layers [floor_j, band_j1) with an unknown 6-neighbour (the band's top is not looked
     past, so the unexplored space under the ceiling does not make every wall a frontier). Loops run
@@ -160,12 +161,16 @@ def _column_maps_box(
             explored[i, k] = False
             obstacle[i, k] = False
             frontier[i, k] = 0
+        fj = floor_j - 1
+        has_below = 0 <= fj < ny
         if 0 <= floor_j < ny:
             for k in range(k0, k1):
-                if weight[i, floor_j, k] >= min_w and tsdf[i, floor_j, k] > 0.0:
+                # free just above the floor, unless the floor voxel itself was seen free: then
+                # this is air over a drop (a lower storey, a stairwell), not floor
+                air_below = has_below and weight[i, fj, k] >= min_w and tsdf[i, fj, k] > 0.0
+                if weight[i, floor_j, k] >= min_w and tsdf[i, floor_j, k] > 0.0 and not air_below:
                     explored[i, k] = True
-        if 1 <= floor_j <= ny:
-            fj = floor_j - 1
+        if has_below:
             for k in range(k0, k1):
                 if weight[i, fj, k] >= min_w and tsdf[i, fj, k] <= 0.0:
                     explored[i, k] = True
@@ -223,7 +228,8 @@ class VoxelMap:
         self.tsdf = np.zeros(shape, dtype=np.float32)
         self.weight = np.zeros(shape, dtype=np.float32)
         r = math.ceil(config.unknown_region_half_extent_m / s)
-        self.region_lo = np.array([-r, 0, -r], dtype=np.int64)
+        below = round(config.unknown_region_below_m / s)
+        self.region_lo = np.array([-r, -below, -r], dtype=np.int64)
         self.region_hi = np.array([r, max(1, round(config.unknown_region_height_m / s)), r], dtype=np.int64)
         self.known_in_region = 0
         # 2D column maps (explored, obstacle, frontier count), refreshed only where frames changed
@@ -365,13 +371,16 @@ class VoxelMap:
         return float(self.region_voxels() - self.known_in_region) * self.voxel**3
 
     def column_maps(
-        self, obstacle_min_m: float, agent_height_m: float, band_height_m: float
+        self, obstacle_min_m: float, agent_height_m: float, band_height_m: float, floor_m: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(explored, obstacle, frontier-count) floor grids (nx, nz) over the allocated x–z extent.
+        """(explored, obstacle, frontier-count) floor grids (nx, nz) over the allocated x–z extent,
+        for the floor ``floor_m`` above the anchor floor (another storey: the agent's current one).
 
         Kept between calls: only the columns of the boxes fused since the last call (plus one
         voxel, for the frontier test's neighbours) are recomputed. Returns copies."""
-        params = (float(obstacle_min_m), float(agent_height_m), float(band_height_m))
+        v = self.voxel
+        floor_layer = round(floor_m / v)
+        params = (float(obstacle_min_m), float(agent_height_m), float(band_height_m), floor_layer)
         nx, _, nz = self.shape
         if self._columns is None or self._column_params != params:
             self._columns = (
@@ -382,10 +391,10 @@ class VoxelMap:
         else:
             boxes = [(max(i0 - 1, 0), min(i1 + 1, nx), max(k0 - 1, 0), min(k1 + 1, nz)) for i0, i1, k0, k1 in self._dirty]
         self._dirty = []
-        floor_j = -int(self.offset[1])
-        obs_j0 = self.layer(obstacle_min_m + 1e-6)
-        obs_j1 = self.layer(agent_height_m - 1e-6) + 1
-        band_j1 = self.layer(band_height_m - 1e-6) + 1
+        floor_j = floor_layer - int(self.offset[1])
+        obs_j0 = floor_j + math.floor((obstacle_min_m + 1e-6) / v)
+        obs_j1 = floor_j + math.floor((agent_height_m - 1e-6) / v) + 1
+        band_j1 = floor_j + math.floor((band_height_m - 1e-6) / v) + 1
         explored, obstacle, frontier = self._columns
         for i0, i1, k0, k1 in boxes:
             _column_maps_box(
