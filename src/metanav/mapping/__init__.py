@@ -36,6 +36,7 @@ Public API (binding, see notes/interfaces.md)::
     memory.reset()                                    # forget everything (the "no spatial memory" ablation)
     memory.unknown_history -> list[float]             # |V_unk| after each update
     memory.voxels                                     # the VoxelMap (state(), voxel_centers(), column_maps())
+    memory.floor_y                                    # floor height of the storey the 2D maps slice
 
 Everything heavy (numba kernels) is imported lazily, so ``import metanav.mapping`` (done by the
 config module) stays cheap.
