@@ -106,7 +106,6 @@ def bench_resolution(world, poses: list[Pose], res: int) -> dict[str, float]:
         fast_cpu.append((time.process_time() - c0) * 1000)
     same_w = float(np.mean(naive.weight == fast.weight))
     diff_t = float(np.max(np.abs(naive.tsdf - fast.tsdf)))
-    objects = memory.semantic._internal()
     result.update(
         naive_fusion=statistics.median(naive_ms),
         fast_fusion_same_grid=statistics.median(fast_ms),  # includes its own back-projection
@@ -118,8 +117,8 @@ def bench_resolution(world, poses: list[Pose], res: int) -> dict[str, float]:
         max_tsdf_diff=diff_t,
         perception=perception_ms,
         voxel_mb=vm.nbytes / 2**20,
-        objects=float(len(objects)),
-        object_mb=sum(o.points.nbytes + (o.best_view.nbytes if o.best_view is not None else 0) for o in objects) / 2**20,
+        objects=float(len(memory.semantic)),
+        object_mb=memory.semantic.point_bytes() / 2**20,
         frontier_view_mb=sum(f.view.nbytes for f in memory.frontiers() if f.view is not None) / 2**20,
         n_frontiers=float(len(memory.frontiers())),
     )

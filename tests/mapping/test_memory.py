@@ -28,6 +28,7 @@ def test_snapshot_timings_and_reset(walked):
     assert snap.occupancy[row, col] == 0
     assert len(snap.frontiers) == len(memory.frontiers()) and len(snap.objects) == len(memory.objects())
     assert len(memory.occupied_voxels()) > 0 and len(memory.free_voxels()) > 0
+    assert memory.memory_bytes > memory.voxels.nbytes > 0
     fresh = SpatialMemory(MappingConfig())
     region = fresh.unknown_volume_m3()
     assert region == pytest.approx(40.0 * 40.0 * 2.0)

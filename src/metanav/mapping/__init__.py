@@ -37,6 +37,7 @@ Public API (binding, see notes/interfaces.md)::
     memory.unknown_history -> list[float]             # |V_unk| after each update
     memory.voxels                                     # the VoxelMap (state(), voxel_centers(), column_maps())
     memory.floor_y                                    # floor height of the storey the 2D maps slice
+    memory.memory_bytes                               # voxels + object points/crops + frontier views
 
 Everything heavy (numba kernels) is imported lazily, so ``import metanav.mapping`` (done by the
 config module) stays cheap.

@@ -16,6 +16,7 @@ from metanav.types import Detection, FrontierRegion, MapObject, Observation
 
 
 def _check_inputs(observations: list[Observation], detections: list[list[Detection]] | None) -> list[list[Detection]]:
+    """Reject malformed steps before anything is fused (a half-applied step would corrupt the map)."""
     if not isinstance(observations, (list, tuple)) or not observations:
         raise ValueError("update() needs a non-empty list of Observation")
     for n, obs in enumerate(observations):
@@ -224,5 +225,7 @@ class SpatialMemory:
 
     @property
     def memory_bytes(self) -> int:
-        """Bytes held by the voxel arrays (the dominant part of the map)."""
-        return 0 if self.voxels is None else self.voxels.nbytes
+        """Bytes the map holds: voxel arrays, object points and crops, frontier views."""
+        voxels = 0 if self.voxels is None else self.voxels.nbytes
+        views = sum(f.view.nbytes for f in self.frontiers() if f.view is not None)
+        return voxels + self.semantic.point_bytes() + views

@@ -199,11 +199,6 @@ def keys_to_points(keys: np.ndarray, voxel: float) -> np.ndarray:
     return (_unpack(keys) + 0.5) * voxel
 
 
-def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
-    """Centres of the distinct ``voxel``-sized cells the points fall into."""
-    return keys_to_points(voxel_keys(points, voxel), voxel)
-
-
 # packed-key offsets of the 27 cells of a 3×3×3 neighbourhood (fields never borrow: keys are biased)
 _NEIGHBOUR_OFFSETS = np.array(
     [(dx << 42) + (dy << 21) + dz for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)], dtype=np.int64
@@ -493,8 +488,12 @@ class SemanticMap:
                 del self._objects[obj.object_id]
 
     # --- output ----------------------------------------------------------------------------------
-    def _internal(self) -> list[_Object]:
-        return list(self._objects.values())
+    def point_bytes(self) -> int:
+        """Bytes held by the objects' point sets and best-view crops (for memory reports)."""
+        return sum(
+            o.points.nbytes + o.keys.nbytes + (o.best_view.nbytes if o.best_view is not None else 0)
+            for o in self._objects.values()
+        )
 
     def objects(self) -> list[MapObject]:
         """Snapshot of M_sem with descriptions (cached until the next update)."""
