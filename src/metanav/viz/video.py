@@ -27,11 +27,17 @@ class EpisodeRecorder:
     def __init__(self, goal_points_by_subtask: Sequence[Sequence[np.ndarray]] = ()) -> None:
         self.goals = [np.asarray(g, dtype=np.float64).reshape(-1, 3) for g in goal_points_by_subtask]
         self.frames: list[dict[str, Any]] = []
+        self._reflections = 0
+        self._reflected_at: list[np.ndarray] = []
 
     def on_step(self, subtask_index: int, observations: list[Any], agent: Any, trajectory: list[np.ndarray]) -> None:
         view = next((o for o in observations if o.view_index == 0), observations[0] if observations else None)
         rgb = None if view is None else _thumb(view.rgb)
         snap = agent.snapshot()
+        fired = len(agent.report().reflections)
+        if fired > self._reflections:  # reflection fired at this step (paper §3.4)
+            self._reflected_at.append(np.asarray(trajectory[-1], dtype=np.float64).copy())
+        self._reflections = fired
         occ = None if snap.occupancy is None else np.array(snap.occupancy, dtype=np.int8, copy=True)
         self.frames.append({
             "subtask": subtask_index,
@@ -41,6 +47,7 @@ class EpisodeRecorder:
             "res": float(snap.resolution_m),
             "frontiers": [(float(f.centroid[0]), float(f.centroid[2])) for f in snap.frontiers],
             "position": np.asarray(trajectory[-1], dtype=np.float64).copy(),
+            "reflections": len(self._reflected_at),
         })
 
     def _bounds(self, floor_plan: FloorPlan | None) -> tuple[float, float, float, float]:
@@ -113,6 +120,9 @@ class EpisodeRecorder:
         for j in range(1, len(pts)):
             c = tuple(int(255 * v) for v in cmap(j / max(len(self.frames), 2))[:3])
             draw.line([px(pts[j - 1][0], pts[j - 1][2]), px(pts[j][0], pts[j][2])], fill=c, width=3)
+        for p in self._reflected_at[: fr["reflections"]]:
+            cx, cy = px(p[0], p[2])
+            draw.polygon([(cx, cy - 6), (cx - 5, cy + 4), (cx + 5, cy + 4)], fill=(227, 119, 194), outline=(0, 0, 0))
         cx, cy = px(pts[-1][0], pts[-1][2])
         draw.ellipse([cx - 5, cy - 5, cx + 5, cy + 5], fill=(255, 191, 0), outline=(0, 0, 0))
         draw.text((4, 4), f"step {k + 1}  subtask {fr['subtask'] + 1}", fill=(0, 0, 0))
