@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from metanav.types import CameraIntrinsics
+
 
 @dataclass
 class SensorConfig:
@@ -29,3 +31,24 @@ class SensorConfig:
     max_step_m: float = 1.0  # the paper's ≤ 1.0 m of movement per step
     agent_radius_m: float = 0.18
     agent_height_m: float = 1.5
+
+
+def check_sensor(sensor: SensorConfig) -> CameraIntrinsics:
+    """Intrinsics of the configured camera; raises ``ValueError`` naming the first unusable setting.
+
+    Every environment (embedded and habitat-sim) calls this before it renders anything, so a bad
+    camera or stepping setting fails the same way, before any episode runs.
+    """
+    if int(sensor.width) <= 0 or int(sensor.height) <= 0:
+        raise ValueError(f"sensor image size must be positive, got {sensor.width}x{sensor.height}")
+    if not 0.0 < float(sensor.hfov_deg) < 180.0:
+        raise ValueError(f"sensor.hfov_deg must lie in (0, 180), got {sensor.hfov_deg}")
+    if not float(sensor.max_depth_m) > 0:
+        raise ValueError(f"sensor.max_depth_m must be positive, got {sensor.max_depth_m}")
+    if not float(sensor.max_step_m) > 0:
+        raise ValueError(f"sensor.max_step_m must be positive, got {sensor.max_step_m}")
+    if not -90.0 <= float(sensor.tilt_deg) <= 90.0:
+        raise ValueError(f"sensor.tilt_deg must lie in [-90, 90], got {sensor.tilt_deg}")
+    if int(sensor.views_per_step) < 1 or int(sensor.initial_views) < 1:
+        raise ValueError("sensor.views_per_step and sensor.initial_views must be at least 1")
+    return CameraIntrinsics.from_hfov(int(sensor.width), int(sensor.height), float(sensor.hfov_deg))

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from metanav.envs.config import check_sensor
 from metanav.geometry import camera_to_world, yaw_towards
 from metanav.sim.goals import render_image_goal
 from metanav.sim.house import seed_from_scene_id
@@ -23,7 +24,6 @@ from metanav.sim.world import World, world_for_config
 from metanav.types import (
     Action,
     ActionKind,
-    CameraIntrinsics,
     Episode,
     GoalType,
     Instruction,
@@ -45,23 +45,6 @@ def view_offsets_deg(count: int, spacing_deg: float) -> list[float]:
             offsets.append(-k * spacing_deg)
         k += 1
     return offsets
-
-
-def check_sensor(sensor) -> CameraIntrinsics:  # sensor: metanav.envs.config.SensorConfig
-    """Intrinsics of the configured camera; raises ``ValueError`` naming a bad setting."""
-    if int(sensor.width) <= 0 or int(sensor.height) <= 0:
-        raise ValueError(f"sensor image size must be positive, got {sensor.width}x{sensor.height}")
-    if not 0.0 < float(sensor.hfov_deg) < 180.0:
-        raise ValueError(f"sensor.hfov_deg must lie in (0, 180), got {sensor.hfov_deg}")
-    if not float(sensor.max_depth_m) > 0:
-        raise ValueError(f"sensor.max_depth_m must be positive, got {sensor.max_depth_m}")
-    if not float(sensor.max_step_m) > 0:
-        raise ValueError(f"sensor.max_step_m must be positive, got {sensor.max_step_m}")
-    if not -90.0 <= float(sensor.tilt_deg) <= 90.0:
-        raise ValueError(f"sensor.tilt_deg must lie in [-90, 90], got {sensor.tilt_deg}")
-    view_offsets_deg(int(sensor.views_per_step), 1.0)
-    view_offsets_deg(int(sensor.initial_views), 1.0)
-    return CameraIntrinsics.from_hfov(int(sensor.width), int(sensor.height), float(sensor.hfov_deg))
 
 
 class EmbeddedEnv:

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from metanav.envs.config import SensorConfig
+from metanav.envs.config import SensorConfig, check_sensor
 from metanav.envs.habitat_scenes import ScenePaths, resolve_scene
 from metanav.geometry import (
     camera_to_world,
@@ -89,20 +89,6 @@ class CameraSpec:
     position: tuple[float, float, float]
     orientation: tuple[float, float, float]
     hfov_deg: float
-
-
-def check_sensor(sensor: SensorConfig) -> None:
-    """Raise ``ValueError`` naming the first unusable camera / stepping setting."""
-    if int(sensor.width) <= 0 or int(sensor.height) <= 0:
-        raise ValueError(f"sensor size must be positive, got {sensor.width}x{sensor.height}")
-    if not 0.0 < float(sensor.hfov_deg) < 180.0:
-        raise ValueError(f"sensor.hfov_deg must lie in (0, 180), got {sensor.hfov_deg}")
-    if not float(sensor.max_step_m) > 0:
-        raise ValueError(f"sensor.max_step_m must be positive, got {sensor.max_step_m}")
-    if not float(sensor.max_depth_m) > 0:
-        raise ValueError(f"sensor.max_depth_m must be positive, got {sensor.max_depth_m}")
-    if int(sensor.views_per_step) < 1 or int(sensor.initial_views) < 1:
-        raise ValueError("sensor.views_per_step and sensor.initial_views must be at least 1")
 
 
 def camera_specs(sensor: SensorConfig, semantic: bool) -> list[CameraSpec]:

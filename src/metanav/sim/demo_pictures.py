@@ -17,7 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from metanav.envs.embedded import check_sensor
+from metanav.envs.config import check_sensor
 from metanav.geometry import camera_to_world, quat_from_yaw, yaw_towards
 from metanav.sim.world import World, world_for_config
 
