@@ -159,3 +159,20 @@ def test_ray_executor_matches_one_worker(tmp_path):
     run_evaluation(_config("eval.executor=ray", "eval.workers=2"), tmp_path / "ray", episodes=eps, factory=F.FakeFactory(detour=(2, 8)))
     order = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))
     assert order(_lines(tmp_path / "one")) == order(_lines(tmp_path / "ray"))
+
+
+def test_records_carry_the_code_version_and_mixed_versions_are_flagged(tmp_path):
+    from metanav.evaluation.records import SubtaskRecord
+    from metanav.evaluation.report import render_report
+    from metanav.evaluation.summary import summarize
+    from metanav.evaluation.version import code_fingerprint
+
+    out = tmp_path / "run"
+    s = run_evaluation(_config(), out, episodes=F.make_goat_episodes(2), factory=F.FakeFactory())
+    assert s["code_versions"] == [code_fingerprint()]
+    assert "Warning" not in (out / "report.md").read_text()
+    recs = [SubtaskRecord.from_dict(d) for d in _lines(out)]
+    recs[-1].code_version = "000000000000"  # as if the code changed before the last episode
+    mixed = summarize(recs, _config(), "x")
+    assert len(mixed["code_versions"]) == 2
+    assert "different code versions" in render_report(mixed)

@@ -93,5 +93,11 @@ def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]]
         f"{extra_md}![SR/SPL by configuration](sr_spl_by_configuration.png)\n\n"
         "![calls per episode](calls_per_episode.png)\n"
     )
+    versions = sorted({v for _, s in rows for v in s.get("code_versions", [])})
+    if len(versions) > 1:
+        text += (
+            f"\n> **Warning:** the rows ran on {len(versions)} code versions ({', '.join(versions)}); "
+            "the code changed between configurations, so differences may not be the configurations'.\n"
+        )
     (out / "report.md").write_text(text, encoding="utf-8")
     return table

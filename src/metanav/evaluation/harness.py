@@ -183,6 +183,9 @@ class EpisodeWorker:
         self.env = factory.make_env(config)
         self.backend = factory.make_backend(config)
         self.judge = backend_judge(self.backend)
+        from metanav.evaluation.version import code_fingerprint
+
+        self.code_version = code_fingerprint()
 
     def run(self, index: int, episode: Episode) -> list[dict[str, Any]]:
         """Run one episode, draw its pictures, return its records as JSON-ready dicts."""
@@ -200,6 +203,8 @@ class EpisodeWorker:
         )
         if ecfg.pictures < 0 or index < ecfg.pictures:
             self._pictures(index, episode, records, agent, observer)
+        for rec in records:
+            rec.code_version = self.code_version
         return [r.to_dict() for r in records]
 
     def _pictures(self, index: int, episode: Episode, records: list[SubtaskRecord], agent: Any, observer: Any) -> None:

@@ -62,6 +62,7 @@ class SubtaskRecord:
     reflections: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0  # wall time of the subtask, model calls included
     model_ms: float = 0.0  # time spent waiting for model calls (sum of model latencies)
+    code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.version)
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)

@@ -87,6 +87,18 @@ def _latency_table(s: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _version_warning(s: dict[str, Any]) -> list[str]:
+    versions = s.get("code_versions", [])
+    if len(versions) <= 1:
+        return [f"Code version `{versions[0]}`.", ""] if versions else []
+    return [
+        f"> **Warning:** these episodes ran on {len(versions)} different code versions "
+        f"({', '.join(versions)}): the code changed during the run, so the numbers mix versions. "
+        "Re-run into a fresh folder for a clean result.",
+        "",
+    ]
+
+
 def render_report(summary: dict[str, Any], pictures: Sequence[str] = ()) -> str:
     """The Markdown of one run's ``report.md``."""
     s = summary
@@ -99,6 +111,7 @@ def render_report(summary: dict[str, Any], pictures: Sequence[str] = ()) -> str:
         f"{s['settings']['success_radius_m']} m · ≤ {s['settings']['max_steps']} steps per subtask · "
         f"data: {s['settings']['data']} · seed {s['settings']['seed']}",
         "",
+        *_version_warning(s),
         "## Headline",
         "",
         *_headline_table(s),

@@ -147,6 +147,7 @@ def summarize(records: list[SubtaskRecord], config: Any, label: str) -> dict[str
         "fallback_answers": int(sum(r.fallback_answers for r in records)),
         "failures": int(sum(len(r.failures) for r in records)),
         "timing": _timing(episodes, records),
+        "code_versions": sorted({r.code_version for r in records if r.code_version}),
         "settings": {
             "seed": int(config.eval.seed),
             "success_radius_m": float(config.eval.success_radius_m),
