@@ -176,3 +176,11 @@ def test_records_carry_the_code_version_and_mixed_versions_are_flagged(tmp_path)
     mixed = summarize(recs, _config(), "x")
     assert len(mixed["code_versions"]) == 2
     assert "different code versions" in render_report(mixed)
+
+
+def test_episodes_made_by_other_code_are_flagged(tmp_path):
+    out = tmp_path / "run"
+    s = run_evaluation(_config(), out, episodes=F.make_goat_episodes(1), factory=F.FakeFactory(),
+                       episodes_version="0123456789ab")
+    assert s["episodes_code_version"] == "0123456789ab"
+    assert "episodes were made by code version `0123456789ab`" in (out / "report.md").read_text()

@@ -67,8 +67,14 @@ def run_many(
         raise ConfigError("nothing to run")
     for _, config, folder in items:
         check_run_dir(folder, config)  # refuses a folder of a different config before anything runs
+    from metanav.evaluation.version import current_fingerprint
+
+    version = current_fingerprint()
     episodes = load_episodes(items[0][1])
-    return [run_evaluation(config, folder, episodes=episodes, factory=factory, label=label) for label, config, folder in items]
+    return [
+        run_evaluation(config, folder, episodes=episodes, factory=factory, label=label, episodes_version=version)
+        for label, config, folder in items
+    ]
 
 
 def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]], first_header: str, extra_md: str = "") -> str:
@@ -93,7 +99,7 @@ def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]]
         f"{extra_md}![SR/SPL by configuration](sr_spl_by_configuration.png)\n\n"
         "![calls per episode](calls_per_episode.png)\n"
     )
-    versions = sorted({v for _, s in rows for v in s.get("code_versions", [])})
+    versions = sorted({v for _, s in rows for v in [*s.get("code_versions", []), s.get("episodes_code_version")] if v})
     if len(versions) > 1:
         text += (
             f"\n> **Warning:** the rows ran on {len(versions)} code versions ({', '.join(versions)}); "

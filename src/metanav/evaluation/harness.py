@@ -313,18 +313,23 @@ def run_evaluation(
     episodes: Sequence[Episode] | None = None,
     factory: Factory | None = None,
     label: str | None = None,
+    episodes_version: str | None = None,
 ) -> dict[str, Any]:
     """Run (or finish) an evaluation into ``out_dir`` and return its summary.
 
     ``episodes`` overrides the configured source (tests); ``factory`` the real stack (tests);
-    ``label`` names the configuration in reports (default ``config.agent.name``).
+    ``label`` names the configuration in reports (default ``config.agent.name``);
+    ``episodes_version`` is the code fingerprint when ``episodes`` were made (default: now).
     """
     from metanav.evaluation.progress import Progress
     from metanav.evaluation.report import write_outputs
+    from metanav.evaluation.version import current_fingerprint
 
     check_eval_settings(config)
     out = Path(out_dir)
     rundir.check_run_dir(out, config)  # a folder of another config fails before episodes are even loaded
+    if episodes is None or episodes_version is None:
+        episodes_version = current_fingerprint()
     episode_list = list(episodes) if episodes is not None else load_episodes(config)
     keys = [episode_key(ep) for ep in episode_list]
     if len(set(keys)) != len(keys):
@@ -353,4 +358,4 @@ def run_evaluation(
     records = sorted(
         (r for recs in finished.values() for r in recs), key=lambda r: (r.episode_index, r.subtask_index)
     )
-    return write_outputs(out, config, records, label or config.agent.name)
+    return write_outputs(out, config, records, label or config.agent.name, episodes_version)

@@ -89,6 +89,14 @@ def _latency_table(s: dict[str, Any]) -> list[str]:
 
 def _version_warning(s: dict[str, Any]) -> list[str]:
     versions = s.get("code_versions", [])
+    made = s.get("episodes_code_version")
+    if len(versions) <= 1 and made and versions and made != versions[0]:
+        return [
+            f"> **Warning:** the episodes were made by code version `{made}` but ran on `{versions[0]}`: "
+            "the code changed in between (an embedded house may no longer match its goals). "
+            "Re-run into a fresh folder for a clean result.",
+            "",
+        ]
     if len(versions) <= 1:
         return [f"Code version `{versions[0]}`.", ""] if versions else []
     return [
@@ -161,12 +169,15 @@ def render_report(summary: dict[str, Any], pictures: Sequence[str] = ()) -> str:
     return "\n".join(out)
 
 
-def write_outputs(out_dir: Path, config: Any, records: list[SubtaskRecord], label: str) -> dict[str, Any]:
+def write_outputs(
+    out_dir: Path, config: Any, records: list[SubtaskRecord], label: str, episodes_version: str | None = None
+) -> dict[str, Any]:
     """Write ``summary.json``, the report plots and ``report.md``; return the summary."""
     from metanav.viz.plots import plot_calls, plot_goal_types
 
     out_dir = Path(out_dir)
     summary = summarize(records, config, label)
+    summary["episodes_code_version"] = episodes_version
     rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)
     pictures: list[str] = []
     pics = out_dir / rundir.PICTURES_DIR

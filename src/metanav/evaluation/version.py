@@ -21,7 +21,12 @@ _SUFFIXES = (".py", ".yaml", ".txt", ".md", ".json")
 
 @lru_cache(maxsize=1)
 def code_fingerprint() -> str:
-    """12 hex digits of SHA-256 over the package's source files (path and content, sorted)."""
+    """The fingerprint of the sources as this process first saw them (what it imported)."""
+    return current_fingerprint()
+
+
+def current_fingerprint() -> str:
+    """12 hex digits of SHA-256 over the package's source files now (path and content, sorted)."""
     root = Path(metanav.__file__).resolve().parent
     digest = hashlib.sha256()
     for path in sorted(p for p in root.rglob("*") if p.is_file() and p.suffix in _SUFFIXES and "__pycache__" not in p.parts):
