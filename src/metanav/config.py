@@ -8,16 +8,17 @@ does not exist is an error that names the key — before any episode runs.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
 from metanav.agent.config import AgentConfig
-from metanav.envs.config import SensorConfig
+from metanav.envs.config import SensorConfig, SimConfig
 from metanav.envs.habitat_config import HabitatConfig
 from metanav.evaluation.config import EvalConfig
 from metanav.mapping.config import MappingConfig
@@ -25,7 +26,6 @@ from metanav.perception.config import PerceptionConfig
 from metanav.planning.config import PlannerConfig
 from metanav.reasoning.config import ReasoningConfig
 from metanav.reflection.config import ReflectionConfig
-from metanav.sim.config import SimConfig
 
 
 @dataclass

@@ -5,7 +5,7 @@ MetaNav agent (real spatial memory, MiniLM scoring, reflection) on a short GOAT-
 the same harness as ``metanav eval``, prints what happened subtask by subtask, and writes
 
 * ``<out>/scene/``: the house's true top-down map and RGB / depth / instance views
-  (team SIM's :func:`metanav.sim.demo_pictures.write_scene_pictures`);
+  (:func:`metanav.envs.embedded.write_scene_pictures`);
 * ``<out>/run/``: the run folder (``report.md``, ``summary.json``, ``episodes.jsonl``) with the
   episode's top-down map (trajectory, frontiers, objects, goals, reflections, Avoid/Try) and its GIF.
 
@@ -63,9 +63,9 @@ def _print_result(summary: dict, records: list, out: Path, scene_files: list[Pat
 
 def run(args: argparse.Namespace) -> int:
     from metanav.config import load_config
+    from metanav.envs.embedded import write_scene_pictures
     from metanav.evaluation.harness import check_eval_settings, load_episodes, run_evaluation
     from metanav.evaluation.rundir import EPISODES_FILE, load_finished
-    from metanav.sim.demo_pictures import write_scene_pictures
 
     if args.seed < 0:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")

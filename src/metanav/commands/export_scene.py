@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from metanav.config import load_config
-    from metanav.sim.export import export_scene
+    from metanav.envs.embedded import export_scene
 
     if args.seed < 0:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")

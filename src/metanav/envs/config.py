@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from metanav.sim.config import SimConfig
 from metanav.types import CameraIntrinsics
+
+# The embedded simulator's settings reach the run config through the environment layer, the only
+# package that may import ``metanav.sim``.
+__all__ = ["SensorConfig", "SimConfig", "check_sensor"]
 
 
 @dataclass

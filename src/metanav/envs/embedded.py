@@ -8,6 +8,10 @@ One step follows the paper / 3D-Mem (DESIGN §2): ``observe`` takes ``views_per_
 ``view_spacing_deg`` apart around the heading (``initial_views`` at ``initial_view_spacing_deg`` on
 the first step); ``execute`` moves at most ``max_step_m`` along the true shortest path toward the
 target (snapped onto navigable space) and then faces ``action.look_at`` or the travel direction.
+
+This module is also the one door from the rest of the project to the simulator: the harness and the
+commands take the embedded benchmark's episodes, scene pictures and GLB export from here, so that
+``metanav.sim`` is imported by ``metanav.envs`` only.
 """
 
 from __future__ import annotations
@@ -18,6 +22,9 @@ import numpy as np
 
 from metanav.envs.config import check_sensor
 from metanav.geometry import camera_to_world, yaw_towards
+from metanav.sim.demo_pictures import write_scene_pictures
+from metanav.sim.episodes import make_episodes as make_embedded_episodes
+from metanav.sim.export import export_scene
 from metanav.sim.goals import render_image_goal
 from metanav.sim.house import seed_from_scene_id
 from metanav.sim.world import World, world_for_config
@@ -31,6 +38,8 @@ from metanav.types import (
     Pose,
     StepResult,
 )
+
+__all__ = ["EmbeddedEnv", "export_scene", "make_embedded_episodes", "view_offsets_deg", "write_scene_pictures"]
 
 
 def view_offsets_deg(count: int, spacing_deg: float) -> list[float]:

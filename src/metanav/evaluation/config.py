@@ -27,7 +27,7 @@ class EvalConfig:
     # 1.0 m like 3D-Mem and the paper (§4.1); the official GOAT/OVON code uses 0.25 m (DESIGN §3).
     success_radius_m: float = 1.0
     # Real benchmark files (GOAT content file / split folder, OVON split file, A-EQA questions).
-    # Empty: the embedded benchmark generated from ``seed`` (metanav.sim.episodes.make_episodes).
+    # Empty: the embedded benchmark generated from ``seed`` (metanav.envs.embedded.make_embedded_episodes).
     data: str = ""
     # Environment: auto = embedded houses without ``data``, habitat-sim with it.
     env: str = "auto"  # auto | embedded | habitat

@@ -3,7 +3,7 @@
 ``run_evaluation(config, out_dir)`` is what ``metanav eval`` calls. It
 
 1. checks the settings and loads the episodes (the embedded benchmark from
-   ``metanav.sim.episodes.make_episodes``, or real files through ``metanav.benchmarks`` loaders when
+   ``metanav.envs.embedded.make_embedded_episodes``, or real files through ``metanav.benchmarks`` loaders when
    ``eval.data`` names them) — all before any episode runs;
 2. prepares the run folder (a folder holding a different config is an error) and reads back the
    episodes a killed run already finished;
@@ -75,9 +75,9 @@ def load_episodes(config: MetaNavConfig) -> list[Episode]:
     e = config.eval
     n = int(e.episodes)
     if not e.data:
-        from metanav.sim.episodes import make_episodes
+        from metanav.envs.embedded import make_embedded_episodes
 
-        return list(make_episodes(e.benchmark, n, int(e.seed), config))[:n]
+        return list(make_embedded_episodes(e.benchmark, n, int(e.seed), config))[:n]
     if e.benchmark == "goat":
         from metanav.benchmarks.goat import load_goat
 
