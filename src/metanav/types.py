@@ -56,17 +56,17 @@ class Pose:
         self.rotation = quat_normalize(self.rotation)
 
     @classmethod
-    def from_yaw(cls, position: Any, yaw: float) -> "Pose":
+    def from_yaw(cls, position: Any, yaw: float) -> Pose:
         return cls(np.asarray(position, dtype=np.float64), quat_from_yaw(yaw))
 
     @classmethod
-    def from_xyzw(cls, position: Any, xyzw: Any) -> "Pose":
+    def from_xyzw(cls, position: Any, xyzw: Any) -> Pose:
         """From a quaternion in (x, y, z, w) order (GOAT-Bench, HM3D-OVON files)."""
         x, y, z, w = np.asarray(xyzw, dtype=np.float64).reshape(4)
         return cls(np.asarray(position, dtype=np.float64), np.array([w, x, y, z]))
 
     @classmethod
-    def from_wxyz(cls, position: Any, wxyz: Any) -> "Pose":
+    def from_wxyz(cls, position: Any, wxyz: Any) -> Pose:
         """From a quaternion in (w, x, y, z) order (3D-Mem's A-EQA file)."""
         return cls(np.asarray(position, dtype=np.float64), np.asarray(wxyz, dtype=np.float64))
 
@@ -81,7 +81,7 @@ class Pose:
         return {"position": self.position.tolist(), "rotation_wxyz": self.rotation.tolist()}
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Pose":
+    def from_dict(cls, data: dict[str, Any]) -> Pose:
         return cls(np.asarray(data["position"]), np.asarray(data["rotation_wxyz"]))
 
     def __repr__(self) -> str:
@@ -111,7 +111,7 @@ class CameraIntrinsics:
             raise ValueError(f"focal lengths must be positive, got fx={self.fx}, fy={self.fy}")
 
     @classmethod
-    def from_hfov(cls, width: int, height: int, hfov_deg: float) -> "CameraIntrinsics":
+    def from_hfov(cls, width: int, height: int, hfov_deg: float) -> CameraIntrinsics:
         """Square pixels, principal point at the image centre (Habitat's pinhole model)."""
         if not (0.0 < float(hfov_deg) < 180.0):
             raise ValueError(f"HFOV must lie in (0, 180) degrees, got {hfov_deg}")
@@ -147,7 +147,7 @@ class Observation:
     view_index: int = 0
     semantic: np.ndarray | None = None
 
-    def validate(self) -> "Observation":
+    def validate(self) -> Observation:
         """Raise ``ValueError`` naming the first inconsistency; returns self for chaining."""
         h, w = self.intrinsics.height, self.intrinsics.width
         if self.rgb.ndim != 3 or self.rgb.shape[:2] != (h, w) or self.rgb.shape[2] != 3:
@@ -221,7 +221,7 @@ class Action:
     rationale: str = ""
 
     @classmethod
-    def move(cls, target: Any, rationale: str = "", look_at: Any = None) -> "Action":
+    def move(cls, target: Any, rationale: str = "", look_at: Any = None) -> Action:
         return cls(
             ActionKind.MOVE,
             target=_vec3(target, "move target"),
@@ -230,7 +230,7 @@ class Action:
         )
 
     @classmethod
-    def stop(cls, rationale: str = "") -> "Action":
+    def stop(cls, rationale: str = "") -> Action:
         return cls(ActionKind.STOP, rationale=rationale)
 
 
