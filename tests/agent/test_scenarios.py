@@ -216,7 +216,7 @@ def test_backend_failing_every_call_keeps_the_agent_moving(crafted_env, trap_wor
 def test_without_spatial_memory_the_target_is_relocalized_every_step(crafted_env, offline_backend_factory) -> None:
     world = _C.world(rooms=[("bedroom", 0, 0, 5, 5)], doors=[], items=[_C.Item("bed", 2.5, 4.0, yaw=np.pi)])
     episode = _C.episode(world, (2.5, 0.8), np.pi, ["bed"])
-    (rec,), agent = _run(crafted_env, offline_backend_factory, world, episode, "no-spatial-memory")
+    (rec,), _agent = _run(crafted_env, offline_backend_factory, world, episode, "no-spatial-memory")
     assert rec.success is True
     # the map is rebuilt from each step's views, so the bed is localized again at every step
     assert rec.calls.get("target_check", 0) == rec.steps + 1  # + the step that stopped
