@@ -31,6 +31,16 @@ def test_protocol_and_no_house_leaks(env_and_episodes):
     assert not any(isinstance(v, House) for v in public)
 
 
+def test_floor_plan_for_pictures_matches_the_navigable_map(env_and_episodes):
+    env, episodes = env_and_episodes
+    grid, (x0, z0), res = env.floor_plan()
+    start = episodes[0].start.position
+    row, col = int((start[2] - z0) // res), int((start[0] - x0) // res)
+    assert grid.dtype == bool and res > 0
+    assert grid[row, col], "the start pose must lie on a navigable cell of the floor plan"
+    assert 0.05 < grid.mean() < 0.95
+
+
 def test_views_per_step(env_and_episodes, small_config):
     env, _ = env_and_episodes
     s = small_config.sensor

@@ -160,6 +160,13 @@ class EmbeddedEnv:
         world, _ = self._need()
         return world.house.categories()
 
+    def floor_plan(self) -> tuple[np.ndarray, tuple[float, float], float]:
+        """The house's true navigable cells (rows = z, columns = x), the (x, z) of cell (0, 0) and the
+        cell size: the background of the harness's episode pictures. The agent never receives it."""
+        world, _ = self._need()
+        nav = world.navmap
+        return nav.navigable.copy(), (float(nav.origin[0]), float(nav.origin[1])), float(nav.resolution)
+
     def close(self) -> None:
         self._world = None
         self._episode = None
