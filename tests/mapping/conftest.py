@@ -53,6 +53,13 @@ class BoxScene:
             rgb[m] = np.asarray(color, float)[None, :] * shade[m][:, None]
         return np.clip(rgb, 0, 255).astype(np.uint8), depth, inst
 
+    def add(self, mesh: o3d.geometry.TriangleMesh, instance_id: int, color: tuple[int, int, int]) -> None:
+        """Add one part to the ray-casting scene and the merged mesh, remembering its id and colour."""
+        gid = self.scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh))
+        self.instance_of_geometry[gid] = instance_id
+        self.color_of_geometry[gid] = color
+        self.mesh += mesh
+
     def observe(self, position, yaw: float, intr: CameraIntrinsics, step: int = 0, view: int = 0) -> Observation:
         pose = Pose.from_yaw(np.asarray(position, float), yaw)
         t = camera_to_world(pose.position, pose.rotation, CAMERA_HEIGHT, TILT_DEG)
@@ -98,10 +105,7 @@ def build_two_rooms() -> BoxScene:
         result.categories[iid] = cat
         result.object_centers[iid] = (np.asarray(lo) + np.asarray(hi)) / 2
     for mesh, iid, color, _ in parts:
-        gid = result.scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh))
-        result.instance_of_geometry[gid] = iid
-        result.color_of_geometry[gid] = color
-        result.mesh += mesh
+        result.add(mesh, iid, color)
     return result
 
 
@@ -181,10 +185,7 @@ def build_two_storeys() -> BoxScene:
     ]
     result.categories = {1: "chair", 2: "chair"}
     for mesh, iid, color in parts:
-        gid = result.scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh))
-        result.instance_of_geometry[gid] = iid
-        result.color_of_geometry[gid] = color
-        result.mesh += mesh
+        result.add(mesh, iid, color)
     return result
 
 
