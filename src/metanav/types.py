@@ -189,7 +189,10 @@ class Instruction:
     """What the agent is told for one subtask — never where the goal is.
 
     Object goals carry ``category``; description goals the ``text`` (GOAT's ``lang_desc``); image goals
-    the rendered ``image`` (and no category, as in GOAT-Bench); EQA questions the question ``text``.
+    what GOAT-Bench gives: the RGB ``image`` (H, W, 3) uint8 and the goal camera's ``image_intrinsics``
+    (GOAT's ``image_goals[i].hfov`` and ``image_dimensions``) — no category, no semantic or instance
+    channel and no camera pose (GOAT's instance-image-goal sensor hands the agent only the picture);
+    EQA questions the question ``text``.
     """
 
     goal_type: GoalType
@@ -198,10 +201,7 @@ class Instruction:
     image: np.ndarray | None = None
     subtask_index: int = 0
     episode_id: str = ""
-    # Image goals only: the semantic sensor's instance ids of ``image`` (H, W), when the environment
-    # has a semantic sensor, so ground-truth perception can say what the goal image shows (the agent
-    # runs its perception on the goal image, like on any view). None without a semantic sensor.
-    image_semantic: np.ndarray | None = None
+    image_intrinsics: CameraIntrinsics | None = None
 
 
 class ActionKind(str, Enum):

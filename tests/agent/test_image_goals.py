@@ -1,8 +1,9 @@
-"""Image goals: the agent reads the goal picture with its perception and names the centred object first."""
+"""Image goals: the picture and its camera only; the agent ranks what its detector sees in it by centring."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from metanav.agent.metanav import _image_goal_rank
 from metanav.config import load_config
@@ -25,27 +26,38 @@ def test_centred_small_object_beats_large_object_at_the_edge() -> None:
     assert _image_goal_rank(Detection("none", 0.9, np.zeros((100, 100), bool)), 100, 100) == float("inf")
 
 
-def test_embedded_image_goals_name_their_category_first() -> None:
+def test_embedded_image_goals_carry_only_the_picture_and_its_camera() -> None:
+    """GOAT-Bench gives an RGB picture and its camera's intrinsics: no category, no instance ids."""
     config = load_config("fast")
     env = EmbeddedEnv(config)
-    hits, total = 0, 0
+    seen = 0
     for episode in make_episodes("goat", 2, 7, config):
         env.load_episode(episode)
-        perception = build_perception(config.perception, env.semantic_categories())
         for index, subtask in enumerate(episode.subtasks):
             if subtask.goal_type != GoalType.IMAGE:
                 continue
             instruction = env.instruction(index)
-            assert instruction.image is not None and instruction.image_semantic is not None
-            h, w = instruction.image.shape[:2]
-            view = Observation(
-                instruction.image, np.zeros((h, w), np.float32), CameraIntrinsics.from_hfov(w, h, 90.0),
-                np.eye(4), Pose.from_yaw([0, 0, 0], 0.0), semantic=instruction.image_semantic,
-            )
-            detections = perception.detect(view)
-            ranked = sorted(detections, key=lambda d: _image_goal_rank(d, w, h))
-            total += 1
-            hits += bool(ranked) and ranked[0].category == subtask.category
+            assert instruction.category is None
+            assert not hasattr(instruction, "image_semantic")
+            assert subtask.category not in instruction.text
+            image = instruction.image
+            assert image is not None and image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3
+            cam = subtask.image_goal
+            assert cam is not None and instruction.image_intrinsics is not None
+            assert (instruction.image_intrinsics.width, instruction.image_intrinsics.height) == (cam.width, cam.height)
+            expected = CameraIntrinsics.from_hfov(cam.width, cam.height, cam.hfov_deg)
+            assert abs(instruction.image_intrinsics.fx - expected.fx) < 1e-9
+            seen += 1
     env.close()
-    assert total >= 3
-    assert hits >= total - 1, f"goal category ranked first for only {hits} of {total} image goals"
+    assert seen >= 3
+
+
+def test_gt_perception_cannot_read_a_goal_picture() -> None:
+    """Without a semantic channel the ground-truth detector has nothing to read in the goal picture."""
+    perception = build_perception(load_config("fast").perception, {1: "sofa"})
+    view = Observation(
+        np.full((32, 32, 3), 120, np.uint8), np.zeros((32, 32), np.float32), CameraIntrinsics.from_hfov(32, 32, 90.0),
+        np.eye(4), Pose.from_yaw([0, 0, 0], 0.0),
+    )
+    with pytest.raises(ValueError, match="semantic"):
+        perception.detect(view)

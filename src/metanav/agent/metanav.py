@@ -330,19 +330,21 @@ class MetaNavAgent:
             self._failures.append(f"image goal has shape {image.shape}, expected (H, W, 3): no detections")
             return []
         h, w = image.shape[:2]
-        hfov = float(getattr(self.config.sensor, "hfov_deg", 90.0))
-        semantic = instruction.image_semantic
+        intrinsics = instruction.image_intrinsics
+        if intrinsics is None or (intrinsics.width, intrinsics.height) != (w, h):
+            intrinsics = CameraIntrinsics.from_hfov(w, h, float(getattr(self.config.sensor, "hfov_deg", 90.0)))
+        # the goal picture is pixels only (GOAT-Bench): no semantic channel, so ground-truth
+        # perception cannot read it; an RGB detector can
         obs = Observation(
             rgb=image.astype(np.uint8, copy=False),
             depth=np.zeros((h, w), dtype=np.float32),
-            intrinsics=CameraIntrinsics.from_hfov(w, h, hfov),
+            intrinsics=intrinsics,
             camera_pose=np.eye(4),
             agent_pose=Pose.from_yaw(np.zeros(3), 0.0),
-            semantic=None if semantic is None else np.asarray(semantic),
         )
         try:
             detections = self.perception.detect(obs)
-        except ValueError as exc:  # e.g. gt perception and an environment without a semantic sensor
+        except ValueError as exc:  # gt perception: the goal picture has no semantic channel
             self._failures.append(f"perception could not read the goal image ({exc}): scoring without it")
             return []
         ranked = sorted(detections, key=lambda d: _image_goal_rank(d, w, h))

@@ -31,6 +31,7 @@ from metanav.sim.world import World, world_for_config
 from metanav.types import (
     Action,
     ActionKind,
+    CameraIntrinsics,
     Episode,
     GoalType,
     Instruction,
@@ -101,11 +102,12 @@ class EmbeddedEnv:
         if sub.goal_type == GoalType.IMAGE:
             if sub.image_goal is None:
                 raise ValueError(f"episode {episode.episode_id} subtask {subtask_index}: image goal without a camera")
-            rgb, instance_ids = render_image_goal(world, sub.image_goal)
-            # the semantic sensor's ids of the goal picture let ground-truth perception read it the way
-            # a detector would read the RGB; they say nothing about where the goal is
+            # what GOAT-Bench gives: the picture and its camera's intrinsics — no ids, no category
+            rgb, _ = render_image_goal(world, sub.image_goal)
+            cam = sub.image_goal
+            intrinsics = CameraIntrinsics.from_hfov(int(cam.width), int(cam.height), float(cam.hfov_deg))
             return Instruction(
-                GoalType.IMAGE, "Find the object shown in the image.", image=rgb, image_semantic=instance_ids, **common
+                GoalType.IMAGE, "Find the object shown in the image.", image=rgb, image_intrinsics=intrinsics, **common
             )
         return Instruction(GoalType.QUESTION, sub.question or "", **common)
 

@@ -214,7 +214,11 @@ def make_instruction(episode: Episode, index: int, image: np.ndarray | None = No
     if sub.goal_type is GoalType.IMAGE:
         if image is None:
             raise ValueError(f"image subtask {index} of episode {episode.episode_id!r} needs its rendered goal image")
-        return Instruction(GoalType.IMAGE, text="Find the object shown in the image.", image=image, **common)
+        camera = sub.image_goal
+        intrinsics = None if camera is None else CameraIntrinsics.from_hfov(
+            int(camera.width), int(camera.height), float(camera.hfov_deg))
+        return Instruction(GoalType.IMAGE, text="Find the object shown in the image.", image=image,
+                           image_intrinsics=intrinsics, **common)
     return Instruction(GoalType.QUESTION, text=sub.question or "", **common)
 
 
