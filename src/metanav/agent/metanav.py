@@ -564,7 +564,9 @@ class MetaNavAgent:
             return self._explore_without_frontiers(position)
         self._no_frontier_steps = 0
         if decision.step == self._t:  # a new choice of f*: log it (Phase 4 entry opens)
-            self._report.decisions.append(decision.to_dict())
+            where = {str(f.region_id): [round(float(f.centroid[0]), 2), round(float(f.centroid[2]), 2)]
+                     for f in self._frontiers}
+            self._report.decisions.append({**decision.to_dict(), "frontier_xz": where})  # x, z of every candidate (run page)
             if self.planner.scoring_ms:
                 self._add_latency("scoring", self.planner.scoring_ms[-1])
             self._open_cycle(

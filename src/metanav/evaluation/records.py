@@ -8,6 +8,7 @@ finished episode from a half-written one.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -60,6 +61,8 @@ class SubtaskRecord:
     trajectory: list[list[float]] = field(default_factory=list)
     reflection_points: list[list[float]] = field(default_factory=list)
     reflections: list[dict[str, Any]] = field(default_factory=list)
+    # Per-step decision log (the run page's step slider): see :func:`compact_decisions`
+    decisions: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0  # wall time of the subtask, model calls included
     model_ms: float = 0.0  # time spent waiting for model calls (sum of model latencies)
     code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.version)
@@ -88,6 +91,71 @@ class SubtaskRecord:
             if values.get(key) in ("inf", "-inf"):
                 values[key] = float(values[key])
         return cls(**values)
+
+
+# How many frontier candidates a logged choice of f* keeps (the best by U); the count of all is kept.
+DECISION_TOP_FRONTIERS = 12
+DECISION_TEXT_CHARS = 400
+
+
+def _compact_scores(scores: dict[str, Any], winner: Any) -> dict[str, dict[str, float]]:
+    """The best :data:`DECISION_TOP_FRONTIERS` candidates by U (and always the chosen one, which a
+    greedy or random planner may pick below them), each term rounded to 3 digits."""
+    def utility_of(item: tuple[str, Any]) -> float:
+        value = item[1].get("U") if isinstance(item[1], dict) else None
+        return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else -math.inf
+
+    best = sorted(scores.items(), key=utility_of, reverse=True)[:DECISION_TOP_FRONTIERS]
+    if winner is not None and str(winner) in scores and all(k != str(winner) for k, _ in best):
+        best.append((str(winner), scores[str(winner)]))
+    out: dict[str, dict[str, float]] = {}
+    for key, terms in best:
+        if isinstance(terms, dict):
+            out[str(key)] = {
+                n: round(float(x), 3) for n, x in terms.items() if isinstance(x, (int, float)) and math.isfinite(x)
+            }
+    return out
+
+
+def compact_decisions(decisions: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The agent's decision log (``AgentReport.decisions``) in the record's compact JSON form.
+
+    Each entry keeps ``step`` (1-based agent step), ``phase`` (frontier, target, reflection, explore,
+    stop, answer, summary), ``winner``, the text ``why`` (cut to :data:`DECISION_TEXT_CHARS`) and any
+    other small field the agent logged; a frontier choice keeps the terms of U (``s_sem``, ``c_geo``,
+    ``p_ep``, ``U``, ``dist_m``) of its best :data:`DECISION_TOP_FRONTIERS` candidates plus
+    ``candidates`` (how many there were), so 100 episodes stay a few MB.
+    """
+    out: list[dict[str, Any]] = []
+    for entry in decisions:
+        if not isinstance(entry, dict):
+            continue
+        item: dict[str, Any] = {}
+        for key, value in entry.items():
+            if key == "scores" and isinstance(value, dict):
+                item["candidates"] = len(value)
+                item["scores"] = _compact_scores({str(k): v for k, v in value.items()}, entry.get("winner"))
+            else:
+                item[str(key)] = _json_small(value)
+        out.append(item)
+    return out
+
+
+def _json_small(value: Any) -> Any:
+    """Numbers rounded to 3 digits, arrays as lists, strings cut: the JSON a decision field needs."""
+    if hasattr(value, "tolist"):  # numpy arrays and scalars
+        value = value.tolist()
+    if isinstance(value, dict):
+        return {str(k): _json_small(v) for k, v in list(value.items())[:64]}
+    if isinstance(value, (list, tuple)):
+        return [_json_small(v) for v in list(value)[:64]]
+    if isinstance(value, bool) or value is None:
+        return value
+    if isinstance(value, numbers.Integral):
+        return int(value)
+    if isinstance(value, numbers.Real):
+        return round(float(value), 3) if math.isfinite(value) else None
+    return str(value)[:DECISION_TEXT_CHARS]
 
 
 def total_calls(records: list[SubtaskRecord]) -> int:

@@ -20,7 +20,7 @@ import numpy as np
 from metanav.agent.base import AgentReport, NavigationAgent
 from metanav.envs.base import Environment
 from metanav.evaluation import metrics
-from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.records import SubtaskRecord, compact_decisions
 from metanav.types import ActionKind, Episode, GoalType, Observation, Subtask
 
 # Latency components that are waits for a foundation model (excluded in "model calls excluded"):
@@ -201,6 +201,7 @@ def _run_subtask(
         trajectory=[p.tolist() for p in trajectory],
         reflection_points=reflection_points,
         reflections=[r.to_dict() for r in report.reflections],
+        decisions=compact_decisions(report.decisions),
         model_ms=_model_ms(report),
     )
     if subtask.goal_type == GoalType.QUESTION:
