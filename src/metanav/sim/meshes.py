@@ -14,6 +14,7 @@ from functools import cache
 import numpy as np
 
 from metanav.sim.house import Box, House, ObjectInstance
+from metanav.sim.states import apply_state, object_state
 
 KIND_FLOOR, KIND_CEILING, KIND_WALL, KIND_OBJECT, KIND_WALKABLE = 0, 1, 2, 3, 4
 
@@ -161,7 +162,8 @@ def object_mesh(obj: ObjectInstance, house: House) -> list[tuple[np.ndarray, np.
         size = np.array(part.size) * obj.dims * (1.0 + 0.004 * k) + 0.0005 * k
         local = v * size + np.array(part.center) * obj.dims
         out.append((local @ rot.T + origin, f, np.clip(colors[part.role], 0, 255)))
-    return out
+    state = object_state(house.seed, obj.instance_id, obj.category)  # open/on/full: recolours only
+    return apply_state(obj.category, state, [p.center for p in parts], out)
 
 
 def _wall_face_colors(box: Box, house: House) -> np.ndarray:
