@@ -107,14 +107,93 @@ def _version_warning(s: dict[str, Any]) -> list[str]:
     ]
 
 
-def render_report(summary: dict[str, Any], pictures: Sequence[str] = ()) -> str:
-    """The Markdown of one run's ``report.md``."""
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``1 episode``, ``2 episodes`` (``many`` for irregular plurals)."""
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def _cell(text: Any, limit: int = 80) -> str:
+    """Table-safe Markdown cell: no pipes or line breaks, cut to ``limit`` characters."""
+    value = "–" if text is None or text == "" else str(text)
+    value = value.replace("|", "/").replace("\n", " ")
+    return value if len(value) <= limit else value[: limit - 1] + "…"
+
+
+def subtask_table(records: Sequence[SubtaskRecord], is_eqa: bool) -> list[str]:
+    """One row per subtask (EQA: per question, with the answer and the judge's mark)."""
+    cause = "failure cause"
+    if is_eqa:
+        lines = ["| episode | question | answer | reference answer | judge mark (1–5) | LLM-Match | steps | calls | "
+                 f"{cause} |", "|---|---|---|---|---|---|---|---|---|"]
+    else:
+        lines = ["| episode | subtask | goal type | instruction | success | SPL | distance to goal (m) | steps | "
+                 f"calls | reflections | {cause} |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(records, key=lambda r: (r.episode_index, r.subtask_index)):
+        calls = sum(v for k, v in r.calls.items() if k != "judge")
+        why = getattr(r, "failure_cause", None)
+        if is_eqa:
+            mark = "–" if r.judge_mark is None else f"{r.judge_mark:.0f}"
+            lines.append(
+                f"| {r.episode_index} ({_cell(r.episode_id, 24)}) | {_cell(r.question or r.instruction)} | "
+                f"{_cell(r.answer or '(no answer)', 60)} | {_cell(r.reference_answer, 60)} | {mark} | "
+                f"{num(r.llm_match, 1)} | {r.steps} | {calls} | {_cell(why, 40)} |"
+            )
+            continue
+        success = "–" if r.success is None else ("yes" if r.success else "no")
+        steps = f"{r.steps}" + (" (stopped)" if r.stopped else "")
+        lines.append(
+            f"| {r.episode_index} ({_cell(r.episode_id, 24)}) | {r.subtask_index + 1}/{r.num_subtasks} | {r.goal_type} | "
+            f"{_cell(r.instruction)} | {success} | {num(r.spl)} | {num(r.distance_to_goal_m)} | {steps} | {calls} | "
+            f"{len(r.reflections)} | {_cell(why, 40)} |"
+        )
+    return lines
+
+
+def _failed_redundancy(records: Sequence[SubtaskRecord] | None) -> float | None:
+    """Mean path redundancy of the failed subtasks (the summary keeps all and successes only)."""
+    if not records:
+        return None
+    values = [r.path_redundancy for r in records if r.success is False and r.path_redundancy is not None]
+    return sum(values) / len(values) if values else None
+
+
+def _wandering_table(s: dict[str, Any], records: Sequence[SubtaskRecord] | None, is_eqa: bool) -> list[str]:
+    w = s["wandering"]
+    if is_eqa:
+        return [
+            "| revisit rate | oscillations / question |", "|---|---|",
+            f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} |", "",
+            "Revisit rate: share of steps that return within the revisit radius of a position held several "
+            "steps earlier; oscillation: a reversal of the move direction.",
+        ]
+    return [
+        "| revisit rate | oscillations / subtask | path redundancy, successful subtasks | "
+        "path redundancy, failed subtasks |",
+        "|---|---|---|---|",
+        f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} | {num(w['path_redundancy_successful'])} "
+        f"| {num(_failed_redundancy(records))} |",
+        "",
+        "Revisit rate: share of steps that return within the revisit radius of a position held several "
+        "steps earlier; oscillation: a reversal of the move direction; path redundancy: path length / "
+        "shortest path from the subtask's start to the goal (1 is optimal). On successes above 1 means a "
+        "detour; on failures it only says how far the agent walked, and below 1 means it stopped before "
+        "covering the distance to the goal, not that it did better than optimal.",
+    ]
+
+
+def render_report(
+    summary: dict[str, Any], pictures: Sequence[str] = (), records: Sequence[SubtaskRecord] | None = None
+) -> str:
+    """The Markdown of one run's ``report.md`` (``records`` add the per-subtask table)."""
     s = summary
-    w, t = s["wandering"], s["timing"]
+    t = s["timing"]
+    is_eqa = s["benchmark"] == "eqa"
+    counted = (plural(s["subtasks"], "question") if is_eqa
+               else f"{plural(s['episodes'], 'episode')}, {plural(s['subtasks'], 'subtask')}")
     out = [
         f"# {s['benchmark'].upper()} — {s['agent']}",
         "",
-        f"{s['episodes']} episodes, {s['subtasks']} subtasks · preset `{s['preset']}` · reasoning "
+        f"{counted} · preset `{s['preset']}` · reasoning "
         f"`{s['reasoning']}` · perception `{s['perception']}` · success radius "
         f"{s['settings']['success_radius_m']} m · ≤ {s['settings']['max_steps']} steps per subtask · "
         f"data: {s['settings']['data']} · seed {s['settings']['seed']}",
@@ -144,23 +223,20 @@ def render_report(summary: dict[str, Any], pictures: Sequence[str] = ()) -> str:
         "",
         "## Wandering diagnostic",
         "",
-        "| revisit rate | oscillations / subtask | path redundancy (all) | path redundancy (successes) |",
-        "|---|---|---|---|",
-        f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} | {num(w['path_redundancy'])} "
-        f"| {num(w['path_redundancy_successful'])} |",
-        "",
-        "Revisit rate: share of steps that return within the revisit radius of a position held several "
-        "steps earlier; oscillation: a reversal of the move direction; path redundancy: path length / "
-        "shortest path.",
+        *_wandering_table(s, records, is_eqa),
         "",
         "## Time",
         "",
         f"{num(t['wall_s_per_episode'])} s per episode, {num(t['wall_ms_per_step'], 1)} ms per step "
         f"({num(t['wall_ms_per_step_excluding_model'], 1)} ms without model calls), "
-        f"{num(t['steps_per_subtask'], 1)} steps per subtask, {pct(t['stopped_fraction'])}% of subtasks "
-        "ended by the agent itself.",
+        f"{num(t['steps_per_subtask'], 1)} steps per {'question' if is_eqa else 'subtask'}, "
+        f"{pct(t['stopped_fraction'])}% of "
+        f"{'questions answered before the step budget' if is_eqa else 'subtasks ended by the agent itself'}.",
         "",
     ]
+    if records:
+        out += ["## Every question" if is_eqa else "## Every subtask", "", *subtask_table(records, is_eqa), "",
+                "The run page `report.html` beside this file shows each one with its map and decisions.", ""]
     if pictures:
         out += ["## Pictures", ""]
         for rel in pictures:
@@ -173,6 +249,7 @@ def write_outputs(
     out_dir: Path, config: Any, records: list[SubtaskRecord], label: str, episodes_version: str | None = None
 ) -> dict[str, Any]:
     """Write ``summary.json``, the report plots and ``report.md``; return the summary."""
+    from metanav.viz.html import write_run_page
     from metanav.viz.plots import plot_calls, plot_goal_types
 
     out_dir = Path(out_dir)
@@ -191,7 +268,8 @@ def write_outputs(
     maps = sorted(p.name for p in pics.glob("*_map.png"))[:6]
     gifs = sorted(p.name for p in pics.glob("*.gif"))[:2]
     pictures += [f"{rundir.PICTURES_DIR}/{n}" for n in maps + gifs]
-    (out_dir / rundir.REPORT_FILE).write_text(render_report(summary, pictures), encoding="utf-8")
+    (out_dir / rundir.REPORT_FILE).write_text(render_report(summary, pictures, records), encoding="utf-8")
+    write_run_page(out_dir, summary, records)
     return summary
 
 

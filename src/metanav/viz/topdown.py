@@ -11,7 +11,6 @@ Map convention (same as :class:`~metanav.agent.base.MapSnapshot`): ``grid[row, c
 
 from __future__ import annotations
 
-import re
 import zlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,15 +24,14 @@ from matplotlib.patches import Circle, Rectangle
 
 from metanav.agent.base import MapSnapshot
 from metanav.types import Episode
+from metanav.viz.files import stem_for
 
 FloorPlan = tuple[np.ndarray, tuple[float, float], float]  # image (H, W[, 3]), origin (x, z), metres/cell
 
 
 def episode_stem(index: int, episode: Episode) -> str:
     """A safe file stem for an episode's pictures: ``0003_<scene>_<episode id>``."""
-    scene = Path(str(episode.scene_id)).name.split(".")[0]
-    raw = f"{index:04d}_{scene}_{episode.episode_id}"
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", raw)[:80]
+    return stem_for(index, str(episode.scene_id), str(episode.episode_id))
 
 
 def _extent(shape: Sequence[int], origin_xz: Sequence[float], res: float) -> list[float]:
