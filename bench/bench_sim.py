@@ -1,5 +1,9 @@
 """Embedded simulator figures: render time per view (320², 640², 1280²), house build time, memory.
 
+Procedural surfaces: the textured shading (default) is timed against the earlier flat per-triangle
+colours (``Renderer(..., shading="flat")``) at 320² and 1280² in the same run, with a check that
+depth and instance ids are identical.
+
 Reference measured in the same run: a brute-force numpy ray–triangle intersection (Möller–Trumbore
 over every triangle, chunked) on the same house and camera, i.e. what rendering costs without
 Open3D's BVH. It is timed at a small image and reported per ray, so the comparison is rays/second.
@@ -112,6 +116,18 @@ def main() -> None:
         per_ray[size] = cast_ms / size**2
         print(f"  {size:5d}²: {ms:7.1f} ms per view, CPU {cpu:7.1f} ms over all threads "
               f"(ray cast alone {cast_ms:6.1f} ms, shading/ids {ms - cast_ms:6.1f} ms)")
+    print("\n== procedural surfaces (textured shading) vs the earlier flat colours, same house, pose and run")
+    flat = Renderer(house, mesh, shading="flat")
+    for size in (320, 1280):
+        k = CameraIntrinsics.from_hfov(size, size, 120.0)
+        tex_ms, tex = timed(lambda k=k: renderer.render(t_wc, k, 10.0), 5)
+        tex_cpu = CPU_MS[0]
+        flat_ms, ref = timed(lambda k=k: flat.render(t_wc, k, 10.0), 5)
+        flat_cpu = CPU_MS[0]
+        same = np.array_equal(tex[1], ref[1]) and np.array_equal(tex[2], ref[2])
+        print(f"  {size:5d}²: textured {tex_ms:7.1f} ms (CPU {tex_cpu:7.1f}) vs flat {flat_ms:7.1f} ms "
+              f"(CPU {flat_cpu:7.1f}): {tex_ms / flat_ms:.2f}x wall, {tex_cpu / max(flat_cpu, 1e-6):.2f}x CPU "
+              f"(goal <= 1.3x); depth and ids identical: {same}")
     k320 = CameraIntrinsics.from_hfov(320, 320, 120.0)
     k1280 = CameraIntrinsics.from_hfov(1280, 1280, 120.0)
     ms320, _ = timed(lambda: renderer.render(t_wc, k320, 10.0), 3)

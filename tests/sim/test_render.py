@@ -127,3 +127,70 @@ def test_bad_camera_input(empty_room):
         renderer.render(np.diag([2.0, 1.0, 1.0, 1.0]), k, 10.0)
     with pytest.raises(ValueError, match="max_depth"):
         renderer.render(np.eye(4), k, 0.0)
+
+
+def test_textured_shading_leaves_depth_and_ids_exactly_as_flat_shading(small_world):
+    """Appearance never touches geometry: the procedural surfaces change only the colours."""
+    flat = Renderer(small_world.house, small_world.mesh, shading="flat")
+    k = CameraIntrinsics.from_hfov(96, 80, 110.0)
+    points = small_world.navmap.navigable_points()
+    changed = 0
+    for i in range(4):
+        p = points[(i * 4099) % len(points)]
+        t = camera_to_world(p, quat_from_yaw(i * 1.7), 1.5, -30.0)
+        rgb, depth, inst = small_world.renderer.render(t, k, 10.0)
+        rgb_flat, depth_flat, inst_flat = flat.render(t, k, 10.0)
+        assert np.array_equal(depth, depth_flat) and np.array_equal(inst, inst_flat)
+        assert np.array_equal(rgb[depth == 0] == 0, rgb_flat[depth == 0] == 0)
+        changed += int(np.mean(np.abs(rgb.astype(int) - rgb_flat.astype(int)).sum(-1) > 12) > 0.05)
+    assert changed >= 3  # the surfaces do show patterns
+
+
+def test_instances_of_one_category_look_different(small_world):
+    """Two instances of a category get other seeded surfaces (pattern, period, colours or grain)."""
+    house, mesh = small_world.house, small_world.mesh
+    st = mesh.surfaces
+    by_category: dict[str, list[tuple]] = {}
+    for obj in house.objects:
+        idx = np.unique(mesh.surface[mesh.instance == obj.instance_id])
+        key = tuple((int(st.pattern[i]), float(st.period[i]), float(st.param[i]), tuple(st.rgb_b[i].round(1))) for i in idx)
+        by_category.setdefault(obj.category, []).append(key)
+    pairs = [(a, b) for keys in by_category.values() for i, a in enumerate(keys) for b in keys[i + 1:]]
+    assert len(pairs) >= 5
+    assert sum(a != b for a, b in pairs) == len(pairs)
+
+
+def test_a_moved_object_keeps_its_pattern(small_world):
+    """Solid texturing in the object's own frame: the same local point has the same colour wherever
+    the instance stands and however it is turned (seen straight down, so the light is the same)."""
+    from metanav.sim.render import _LIGHT, _shade_surfaces
+
+    st = small_world.mesh.surfaces
+    patterned = [s for s in range(len(st.pattern)) if int(st.pattern[s]) != 0][:12]
+    assert patterned
+    rng = np.random.default_rng(0)
+    local = rng.uniform(-0.4, 0.4, (60, 3))
+    for s in patterned:
+        colours = []
+        for origin, yaw in (((0.0, 0.0, 0.0), 0.0), ((3.0, 0.2, -1.5), 1.1), ((-2.0, 0.0, 4.0), -2.6)):
+            c, sn = math.cos(yaw), math.sin(yaw)
+            world = np.c_[c * local[:, 0] + sn * local[:, 2], local[:, 1], -sn * local[:, 0] + c * local[:, 2]] + origin
+            frame = st.frame.copy()
+            frame[s] = [*origin, c, sn]
+            seen = []
+            for point in world:  # a camera 1 m straight above each point
+                out = _shade_surfaces(
+                    (point + [0.0, 1.0, 0.0]).astype(np.float32), np.float32([[0, -1, 0]]), np.ones(1, np.float32),
+                    np.float32([[0, 1, 0]]), np.zeros(1, np.int64), np.ones(1, bool), np.ones(1, np.float32),
+                    np.full(1, s, np.int32), st.pattern, st.rgb_a, st.rgb_b, st.period, st.param, st.seed, frame,
+                    _LIGHT.astype(np.float32),
+                )
+                seen.append(out[0].astype(int))
+            colours.append(np.array(seen))
+        assert np.abs(colours[0] - colours[1]).max() <= 1 and np.abs(colours[0] - colours[2]).max() <= 1
+        assert len(np.unique(colours[0], axis=0)) > 1  # and it is a pattern, not one colour
+
+
+def test_unknown_shading_is_refused(small_world):
+    with pytest.raises(ValueError, match="shading"):
+        Renderer(small_world.house, small_world.mesh, shading="glossy")

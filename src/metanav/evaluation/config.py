@@ -44,6 +44,6 @@ class EvalConfig:
     # Pictures: a top-down map for the first ``pictures`` episodes (-1 = all) and an animated GIF
     # (egocentric view beside the map) for the first ``videos`` episodes; GIFs cost ~1 s each.
     pictures: int = -1
-    videos: int = 1
+    videos: str = "1"  # a number of episodes or "all" (metanav.viz.video.video_limit)
     plots: bool = True  # report plots (SR/SPL by goal type, calls by kind); ~1 s each with matplotlib
     progress: bool = True  # tqdm progress bar on stderr

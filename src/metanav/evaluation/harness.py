@@ -59,6 +59,12 @@ def check_eval_settings(config: MetaNavConfig) -> None:
         raise ConfigError(f"eval.workers must be at least 1, got {e.workers}")
     if not e.success_radius_m > 0:
         raise ConfigError(f"eval.success_radius_m must be positive, got {e.success_radius_m}")
+    from metanav.viz.video import video_limit
+
+    try:
+        video_limit(e.videos)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
     if e.data and not Path(e.data).exists():
         raise ConfigError(f"benchmark data {e.data!r} does not exist")
 
@@ -194,7 +200,9 @@ class EpisodeWorker:
         agent = self.factory.make_agent(self.config, self.env, self.backend, seed)
         ecfg = self.config.eval
         observer = None
-        if ecfg.videos < 0 or index < ecfg.videos:
+        from metanav.viz.video import video_wanted
+
+        if video_wanted(ecfg.videos, index):
             from metanav.viz.video import EpisodeRecorder
 
             observer = EpisodeRecorder(goal_points_by_subtask=[goal_points(s) for s in episode.subtasks])
@@ -216,8 +224,11 @@ class EpisodeWorker:
         floor = getattr(self.env, "floor_plan", None)
         plan = floor() if callable(floor) else None
         draw_episode_map(folder / f"{stem}_map.png", episode, records, agent.snapshot(), floor_plan=plan)
+        from metanav.viz.video import write_episode_video, write_goal_images
+
+        write_goal_images(folder, stem, self.env, episode)
         if observer is not None:
-            observer.write(folder / f"{stem}.gif", floor_plan=plan)
+            write_episode_video(folder, stem, observer, [r.instruction for r in records], plan)
 
     def close(self) -> None:
         for thing in (self.env, self.backend):

@@ -1,8 +1,10 @@
 """Triangle meshes of a house: floors, ceilings, walls and objects built from primitives.
 
-One flat triangle soup per house with per-triangle instance id, colour and kind, so that a single
-ray-cast returns everything a view needs (the primitive id indexes these arrays). Objects are built
-from their category's recipe (boxes, cylinders, ellipsoids, cones), so categories differ in shape.
+One flat triangle soup per house with per-triangle instance id, colour, kind and surface, so that a
+single ray-cast returns everything a view needs (the primitive id indexes these arrays). Objects are
+built from their category's recipe (boxes, cylinders, ellipsoids, cones), so categories differ in
+shape. ``color`` is each triangle's flat base colour (GLB export, flat shading); ``surface`` indexes
+the procedural appearance of :mod:`metanav.sim.materials` (seeded per instance and per room).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from functools import cache
 import numpy as np
 
 from metanav.sim.house import Box, House, ObjectInstance
+from metanav.sim.materials import Surface, SurfaceTable, floor_surface, object_part_surfaces, wall_surface
 from metanav.sim.states import apply_state, object_state
 
 KIND_FLOOR, KIND_CEILING, KIND_WALL, KIND_OBJECT, KIND_WALKABLE = 0, 1, 2, 3, 4
@@ -34,6 +37,8 @@ class SceneMesh:
     instance: np.ndarray  # (T,) int32, 0 = structure
     color: np.ndarray  # (T, 3) uint8
     kind: np.ndarray  # (T,) uint8
+    surface: np.ndarray  # (T,) int32, index into ``surfaces``
+    surfaces: SurfaceTable
 
     @property
     def num_triangles(self) -> int:
@@ -41,11 +46,13 @@ class SceneMesh:
 
     def select(self, mask: np.ndarray) -> SceneMesh:
         """The sub-mesh of the triangles in ``mask`` (vertices are shared; unused ones stay)."""
-        return SceneMesh(self.vertices, self.triangles[mask], self.instance[mask], self.color[mask], self.kind[mask])
+        return SceneMesh(self.vertices, self.triangles[mask], self.instance[mask], self.color[mask], self.kind[mask],
+                         self.surface[mask], self.surfaces)
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.vertices, self.triangles, self.instance, self.color, self.kind))
+        arrays = (self.vertices, self.triangles, self.instance, self.color, self.kind, self.surface)
+        return sum(a.nbytes for a in arrays) + self.surfaces.nbytes
 
 
 # --------------------------------------------------------------------------------------------------
@@ -109,10 +116,27 @@ class _Builder:
         self.inst: list[np.ndarray] = []
         self.col: list[np.ndarray] = []
         self.kind: list[np.ndarray] = []
+        self.surf: list[np.ndarray] = []
+        self.surfaces: list[Surface] = []
+        self._surface_index: dict[int, int] = {}
         self.count = 0
 
-    def add(self, verts: np.ndarray, faces: np.ndarray, instance: int, color: np.ndarray, kind: int) -> None:
+    def surface_index(self, surface: Surface) -> int:
+        """Index of ``surface`` in the table (parts sharing one Surface object share one entry)."""
+        key = id(surface)
+        if key not in self._surface_index:
+            self._surface_index[key] = len(self.surfaces)
+            self.surfaces.append(surface)
+        return self._surface_index[key]
+
+    def add(self, verts: np.ndarray, faces: np.ndarray, instance: int, color: np.ndarray, kind: int,
+            surface: Surface | list[Surface]) -> None:
+        """Add triangles; ``surface`` is one for all of them or one per triangle."""
         n = faces.shape[0]
+        if isinstance(surface, Surface):
+            self.surf.append(np.full(n, self.surface_index(surface), dtype=np.int32))
+        else:
+            self.surf.append(np.array([self.surface_index(s) for s in surface], dtype=np.int32))
         self.v.append(verts)
         self.f.append(faces + self.count)
         self.inst.append(np.full(n, instance, dtype=np.int32))
@@ -125,6 +149,7 @@ class _Builder:
         return SceneMesh(
             np.concatenate(self.v).astype(np.float32), np.concatenate(self.f).astype(np.int32),
             np.concatenate(self.inst), np.concatenate(self.col).astype(np.uint8), np.concatenate(self.kind),
+            np.concatenate(self.surf), SurfaceTable.from_surfaces(self.surfaces),
         )
 
 
@@ -166,37 +191,63 @@ def object_mesh(obj: ObjectInstance, house: House) -> list[tuple[np.ndarray, np.
     return apply_state(obj.category, state, [p.center for p in parts], out)
 
 
-def _wall_face_colors(box: Box, house: House) -> np.ndarray:
-    """Each wall face takes the wall colour of the room it faces (12 triangles, 2 per face)."""
+def appearance_seed(*keys: int) -> int:
+    """A 31-bit seed for one instance's or room's appearance (house seed first)."""
+    return int(np.random.SeedSequence([int(k) for k in keys]).generate_state(1)[0]) & 0x7FFFFFFF
+
+
+def object_surfaces(obj: ObjectInstance, house: House) -> list[Surface]:
+    """The procedural surface of each part of ``object_mesh(obj, house)``, in the object's own frame
+    (origin at its bottom centre, turned by its yaw), seeded by the house seed and the instance id."""
+    parts = house.vocabulary.recipes[house.vocabulary.category(obj.category).recipe]
+    palette = list(house.vocabulary.colors.values())
+    origin = (float(obj.center_xz[0]), float(obj.base_y), float(obj.center_xz[1]))
+    return object_part_surfaces([p.role for p in parts], _part_colors(obj, house), obj.material, palette,
+                                appearance_seed(house.seed, obj.instance_id, 1), origin, float(obj.yaw))
+
+
+def _wall_face_rooms(box: Box, house: House) -> list[int | None]:
+    """The room each face of a wall box faces (in unit_primitive("box") face order: -x, +x, -y, +y, -z, +z)."""
     center = (box.lo + box.hi) / 2
     half = (box.hi - box.lo) / 2
-    # unit box faces in the triangle order of unit_primitive("box"): -x, +x, -y, +y, -z, +z
     normals = [(-1, 0, 0), (1, 0, 0), (0, -1, 0), (0, 1, 0), (0, 0, -1), (0, 0, 1)]
-    order = [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5]
-    face_rgb = []
+    rooms = []
     for n in normals:
-        probe = center + np.array(n) * (half + 0.05)
-        room = house.room_at(probe)
-        rgb = house.vocabulary.rooms[room.room_type].wall_rgb if room is not None else (200, 200, 196)
-        face_rgb.append(rgb)
-    return np.array([face_rgb[i] for i in order], dtype=np.uint8)
+        room = house.room_at(center + np.array(n) * (half + 0.05))
+        rooms.append(None if room is None else room.room_id)
+    return rooms
+
+
+_FACE_OF_TRIANGLE = [0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5]  # unit box: 2 triangles per face
+_NO_ROOM_WALL_RGB = (200, 200, 196)
 
 
 def build_scene_mesh(house: House) -> SceneMesh:
     b = _Builder()
+    vocab = house.vocabulary
+    palette = list(vocab.colors.values())
+    wall_surfaces: dict[int | None, Surface] = {}
+    ceiling = wall_surface("ceiling", (238, 238, 234), appearance_seed(house.seed, 0, 4), palette)
     for room in house.rooms:
-        spec = house.vocabulary.rooms[room.room_type]
+        spec = vocab.rooms[room.room_type]
         v, f = _quad(room.x0, room.z0, room.x1, room.z1, 0.0)
-        b.add(v, f, 0, np.array(spec.floor_rgb), KIND_FLOOR)
+        b.add(v, f, 0, np.array(spec.floor_rgb), KIND_FLOOR,
+              floor_surface(room.room_type, spec.floor_rgb, appearance_seed(house.seed, room.room_id, 2)))
         v, f = _quad(room.x0, room.z0, room.x1, room.z1, house.wall_height)
-        b.add(v, f[:, ::-1], 0, np.array([238, 238, 234]), KIND_CEILING)
+        b.add(v, f[:, ::-1], 0, np.array([238, 238, 234]), KIND_CEILING, ceiling)
+        wall_surfaces[room.room_id] = wall_surface(room.room_type, spec.wall_rgb,
+                                                   appearance_seed(house.seed, room.room_id, 3), palette)
+    wall_surfaces[None] = wall_surface("none", _NO_ROOM_WALL_RGB, appearance_seed(house.seed, 0, 3), palette)
     _, box_faces = unit_primitive("box")
     for wall in house.walls:
-        b.add(_box_verts(wall), box_faces, 0, _wall_face_colors(wall, house), KIND_WALL)
+        face_rooms = _wall_face_rooms(wall, house)
+        rgb = [vocab.rooms[house.rooms[r].room_type].wall_rgb if r is not None else _NO_ROOM_WALL_RGB for r in face_rooms]
+        colors = np.array([rgb[i] for i in _FACE_OF_TRIANGLE], dtype=np.uint8)
+        b.add(_box_verts(wall), box_faces, 0, colors, KIND_WALL, [wall_surfaces[face_rooms[i]] for i in _FACE_OF_TRIANGLE])
     for obj in house.objects:
-        kind = KIND_WALKABLE if house.vocabulary.category(obj.category).walkable else KIND_OBJECT
-        for v, f, rgb in object_mesh(obj, house):
-            b.add(v, f, obj.instance_id, rgb, kind)
+        kind = KIND_WALKABLE if vocab.category(obj.category).walkable else KIND_OBJECT
+        for (v, f, rgb), surface in zip(object_mesh(obj, house), object_surfaces(obj, house), strict=True):
+            b.add(v, f, obj.instance_id, rgb, kind, surface)
     return b.build()
 
 

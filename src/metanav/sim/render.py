@@ -6,6 +6,12 @@ reports the hit parameter in units of the direction's length, so the returned ``
 z-depth the sensors deliver (not the ray length). Pixel centres sit at integer coordinates, matching
 :meth:`metanav.types.CameraIntrinsics.from_hfov` (cx = (W − 1) / 2), so back-projecting a depth pixel
 with the same intrinsics and ``T_world_cam`` lands on the mesh surface.
+
+Shading (``shading="textured"``, the default): each hit's colour is its surface's procedural
+pattern (:mod:`metanav.sim.materials`) at the hit point in the surface's own frame, times the same
+light as before (ambient + headlight + a fixed sun, dimmed slowly with distance), in one compiled
+pass over the pixels. ``shading="flat"`` keeps the earlier flat per-triangle colours (the reference
+``bench/bench_sim.py`` times against). Depth and instance ids never depend on the shading.
 """
 
 from __future__ import annotations
@@ -17,8 +23,11 @@ import open3d as o3d
 
 from metanav.geometry import check_pose_matrix
 from metanav.sim.house import House
+from metanav.sim.materials import njit, pattern_value
 from metanav.sim.meshes import KIND_CEILING, SceneMesh, build_scene_mesh
 from metanav.types import CameraIntrinsics
+
+SHADINGS = ("textured", "flat")
 
 _LIGHT = np.array([0.35, 0.85, 0.4]) / np.linalg.norm([0.35, 0.85, 0.4])  # a fixed "sun" for shape cues
 
@@ -60,7 +69,10 @@ def camera_rays(t_world_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.nda
 class Renderer:
     """Renders views of one house. Build once per house; ``render`` is thread-safe for reads."""
 
-    def __init__(self, house: House, mesh: SceneMesh | None = None) -> None:
+    def __init__(self, house: House, mesh: SceneMesh | None = None, shading: str = "textured") -> None:
+        if shading not in SHADINGS:
+            raise ValueError(f"unknown shading {shading!r}; choose one of: {', '.join(SHADINGS)}")
+        self.shading = shading
         self.house = house
         self.mesh = mesh if mesh is not None else build_scene_mesh(house)
         self.scene = make_raycasting_scene(self.mesh)
@@ -88,8 +100,23 @@ class Renderer:
         instance = np.where(valid, self.mesh.instance[prim], 0).astype(np.int32)
         k = intrinsics
         _, norms = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
-        rgb = self._shade(rays[..., 3:], norms, hit["primitive_normals"], prim, valid, t)
+        if self.shading == "flat":
+            rgb = self._shade(rays[..., 3:], norms, hit["primitive_normals"], prim, valid, t)
+        else:
+            rgb = self._shade_textured(t_world_cam[:3, 3], rays[..., 3:], norms, hit["primitive_normals"], prim, valid, t)
         return rgb, depth, instance
+
+    def _shade_textured(self, eye: np.ndarray, dirs: np.ndarray, norms: np.ndarray, normals: np.ndarray,
+                        prim: np.ndarray, valid: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Procedural surface colour at each hit point × the light of :meth:`_shade`."""
+        h, w = t.shape
+        st = self.mesh.surfaces
+        out = _shade_surfaces(
+            np.asarray(eye, dtype=np.float32), dirs.reshape(-1, 3), norms.reshape(-1), normals.reshape(-1, 3),
+            prim.reshape(-1), valid.reshape(-1), t.reshape(-1), self.mesh.surface, st.pattern, st.rgb_a, st.rgb_b,
+            st.period, st.param, st.seed, st.frame, _LIGHT.astype(np.float32),
+        )
+        return out.reshape(h, w, 3)
 
     def _shade(self, dirs: np.ndarray, norms: np.ndarray, normals: np.ndarray, prim: np.ndarray,
                valid: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -137,3 +164,34 @@ class Renderer:
         rgb[~valid] = 255.0
         inst = np.where(valid, self.mesh.instance[prim], 0)
         return np.clip(rgb, 0, 255).astype(np.uint8), inst.astype(np.int32), (float(lo[0]), float(lo[1]))
+
+
+@njit
+def _shade_surfaces(eye, dirs, norms, normals, prim, valid, t, tri_surface, pattern, rgb_a, rgb_b, period, param,
+                    seed, frame, light_dir):  # pragma: no cover - numba
+    """Per pixel: hit point → surface frame → pattern colour → × light (see :meth:`Renderer._shade`).
+    Serial on purpose (parallel numba kernels stall on the two shared cores, see mapping/tsdf.py)."""
+    n = t.shape[0]
+    out = np.zeros((n, 3), dtype=np.uint8)
+    for i in range(n):
+        if not valid[i]:
+            continue
+        s = tri_surface[prim[i]]
+        ti = t[i]
+        dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        qx = eye[0] + ti * dx - frame[s, 0]
+        qy = eye[1] + ti * dy - frame[s, 1]
+        qz = eye[2] + ti * dz - frame[s, 2]
+        c, sn = frame[s, 3], frame[s, 4]
+        # world → surface frame: R_y(yaw)^T
+        lx, lz = c * qx - sn * qz, sn * qx + c * qz
+        lnx, lnz = c * nx - sn * nz, sn * nx + c * nz
+        f, g = pattern_value(pattern[s], lx, qy, lz, lnx, ny, lnz, period[s], param[s], seed[s])
+        head = abs(nx * dx + ny * dy + nz * dz) / norms[i]
+        sun = abs(nx * light_dir[0] + ny * light_dir[1] + nz * light_dir[2])
+        light = g * (0.3 + 0.45 * head + 0.25 * sun) / (1.0 + 0.02 * ti * norms[i])
+        for k in range(3):
+            v = (rgb_a[s, k] + f * (rgb_b[s, k] - rgb_a[s, k])) * light
+            out[i, k] = 255 if v >= 255.0 else (0 if v <= 0.0 else int(v))
+    return out
