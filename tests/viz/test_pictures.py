@@ -11,7 +11,7 @@ from metanav.evaluation.runner import goal_points, run_episode
 from metanav.evaluation.summary import summarize
 from metanav.viz.plots import plot_calls, plot_configurations, plot_goal_types, plot_sensitivity
 from metanav.viz.topdown import draw_episode_map, episode_stem
-from metanav.viz.video import EpisodeRecorder
+from metanav.viz.video import BANNER, LEGEND, PANEL, EpisodeRecorder, video_limit, video_wanted
 
 
 def _not_blank(path, min_std=10.0) -> np.ndarray:
@@ -45,14 +45,14 @@ def test_topdown_map_draws_trajectory_goal_reflection(tmp_path):
 
 def test_episode_gif_has_changing_frames(tmp_path):
     *_, env, _, rec, records = _episode()
-    path = rec.write(tmp_path / "ep.gif", floor_plan=env.floor_plan())
+    path = rec.write(tmp_path / "ep.gif", floor_plan=env.floor_plan(), instructions=[r.instruction for r in records])
     gif = Image.open(path)
     assert gif.n_frames == sum(r.steps + 1 for r in records)  # one frame per decision
     frames = []
     for k in (0, gif.n_frames - 1):
         gif.seek(k)
         frames.append(np.asarray(gif.convert("RGB"), dtype=np.float64))
-    assert frames[0].shape[1] == 2 * frames[0].shape[0]  # egocentric view beside the map
+    assert frames[0].shape[:2] == (PANEL + BANNER + LEGEND, 2 * PANEL)  # view beside the map, text above and below
     assert all(f.std() > 10 for f in frames)
     assert np.abs(frames[0] - frames[1]).mean() > 1.0  # the map and the view change over the episode
 
@@ -65,3 +65,23 @@ def test_report_plots(tmp_path):
     _not_blank(plot_calls({"a": s, "b": s2}, tmp_path / "calls.png"))
     _not_blank(plot_configurations({"a": s, "b": s2}, tmp_path / "cfg.png"))
     _not_blank(plot_sensitivity("replan_interval", [1, 2], [s, s2], tmp_path / "sens.png"))
+
+
+def test_episode_frames_one_jpeg_per_decision(tmp_path):
+    *_, env, _, rec, records = _episode()
+    written = rec.write_frames(tmp_path / "frames", floor_plan=env.floor_plan())
+    assert len(written) == sum(r.steps + int(r.stopped) for r in records)  # one per act() call
+    assert (tmp_path / "frames" / "s1_000.jpg").is_file()  # subtask 2's first decision
+    _not_blank(written[-1])
+
+
+def test_videos_setting_takes_a_count_or_all():
+    assert video_wanted("all", 10**6) and video_wanted(-1, 5) and video_wanted("3", 2)
+    assert not video_wanted("3", 3) and not video_wanted(0, 0)
+    for bad in ("some", "-2", "1.5"):
+        try:
+            video_limit(bad)
+        except ValueError as exc:
+            assert "eval.videos" in str(exc) and repr(bad) in str(exc)
+        else:
+            raise AssertionError(f"{bad!r} accepted")

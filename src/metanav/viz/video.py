@@ -1,8 +1,10 @@
-"""Animated GIF of an episode: the egocentric view beside the growing top-down map, one frame a step.
+"""Animated GIF of an episode: the egocentric view beside the growing top-down map, one frame a step,
+under a banner with the subtask's instruction; and the same frames as small JPEGs for the run page.
 
 Frames are rasterised and written with Pillow (a few ms each, unlike matplotlib), from the same data as the
 static map: the agent's occupancy grid and frontiers at that step, the trajectory so far and the
 goals. The recorder is the runner's step observer, so it costs nothing when videos are off.
+``eval.videos`` takes a number of episodes or ``all`` (:func:`video_wanted`).
 """
 
 from __future__ import annotations
@@ -13,12 +15,47 @@ from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
-from PIL import Image, ImageDraw
+from PIL import Image, ImageDraw, ImageFont
 
+from metanav.viz import files
 from metanav.viz.topdown import FloorPlan, occupancy_rgba, plan_rgb
 
-PANEL = 256  # pixels per panel side
+PANEL = 320  # pixels per panel side: the map's labels and the view stay readable at 100 %
 MAX_FRAMES = 150
+BANNER = 58  # pixels of instruction text above the panels (two lines and the step counter)
+LEGEND = 22  # pixels of legend in words below the panels
+FRAME_JPEG_QUALITY = 70  # per-step frames of the run page: ~20 KB each at 2 × PANEL
+
+
+def video_wanted(setting: object, index: int) -> bool:
+    """Whether episode ``index`` (0-based) gets a video under ``eval.videos``: a count N (the first N
+    episodes), ``all`` (or -1: every episode) or 0 (none). Raises ``ValueError`` naming a bad value."""
+    limit = video_limit(setting)
+    return limit < 0 or index < limit
+
+
+def video_limit(setting: object) -> int:
+    """``eval.videos`` as a number of episodes, -1 for all; ``ValueError`` in plain words otherwise."""
+    text = str(setting).strip().lower()
+    if text in ("all", "-1"):
+        return -1
+    try:
+        value = int(text)
+    except ValueError:
+        raise ValueError(f"eval.videos must be a number of episodes or 'all', got {setting!r}") from None
+    if value < 0:
+        raise ValueError(f"eval.videos must be a number of episodes (0 or more) or 'all', got {setting!r}")
+    return value
+
+
+def _font(size: int) -> ImageFont.FreeTypeFont | ImageFont.ImageFont:
+    """DejaVu Sans from matplotlib's own fonts (always installed with it), else Pillow's default."""
+    from matplotlib import font_manager
+
+    try:
+        return ImageFont.truetype(font_manager.findfont("DejaVu Sans"), size)
+    except OSError:
+        return ImageFont.load_default(size)
 
 
 class EpisodeRecorder:
@@ -73,26 +110,77 @@ class EpisodeRecorder:
         side = max(x1 - x0, z1 - z0)
         return x0, z0, side, side
 
-    def write(self, path: Path, floor_plan: FloorPlan | None = None, fps: float = 4.0) -> Path | None:
-        """Render and save the GIF; returns None when nothing was recorded."""
-        if not self.frames:
-            return None
+    def _panels(self, floor_plan: FloorPlan | None) -> list[tuple[int, np.ndarray]]:
+        """(frame index, view | map image) for at most :data:`MAX_FRAMES` evenly picked steps."""
         bounds = self._bounds(floor_plan)
         background = _background(floor_plan, bounds)
         picks = np.linspace(0, len(self.frames) - 1, min(len(self.frames), MAX_FRAMES)).round().astype(int)
         cmap = colormaps["viridis"]
-        images = []
-        for k in picks:
-            topdown = self._map_frame(int(k), background, bounds, cmap)
+        out = []
+        for k in dict.fromkeys(int(p) for p in picks):
+            topdown = self._map_frame(k, background, bounds, cmap)
             ego = self.frames[k]["rgb"]
             ego = np.zeros((PANEL, PANEL, 3), np.uint8) if ego is None else ego
-            images.append(np.concatenate([ego, topdown], axis=1))
+            out.append((k, np.concatenate([ego, topdown], axis=1)))
+        return out
+
+    def write(
+        self, path: Path, floor_plan: FloorPlan | None = None, fps: float = 4.0, instructions: Sequence[str] = ()
+    ) -> Path | None:
+        """Render and save the GIF (``instructions``: the text of each subtask, shown above the
+        panels); returns None when nothing was recorded."""
+        if not self.frames:
+            return None
+        images = [self._with_banner(k, im, instructions) for k, im in self._panels(floor_plan)]
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         # Fast-octree quantisation per frame: Pillow's default median cut takes ~0.25 s a frame.
         frames = [Image.fromarray(im).quantize(colors=255, method=Image.Quantize.FASTOCTREE) for im in images]
         frames[0].save(path, save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0, optimize=False)
         return path
+
+    def write_frames(self, folder: Path, floor_plan: FloorPlan | None = None) -> list[Path]:
+        """Every recorded step as a JPEG (view | map) named by :func:`metanav.viz.files.frame_name`
+        (subtask, step within the subtask), for the run page's step slider."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        bounds = self._bounds(floor_plan)
+        background = _background(floor_plan, bounds)
+        cmap = colormaps["viridis"]
+        written = []
+        local: dict[int, int] = {}
+        for k, fr in enumerate(self.frames):
+            step = local.get(fr["subtask"], 0)
+            local[fr["subtask"]] = step + 1
+            ego = fr["rgb"] if fr["rgb"] is not None else np.zeros((PANEL, PANEL, 3), np.uint8)
+            image = np.concatenate([ego, self._map_frame(k, background, bounds, cmap)], axis=1)
+            target = folder / files.frame_name(fr["subtask"], step)
+            Image.fromarray(image).save(target, quality=FRAME_JPEG_QUALITY)
+            written.append(target)
+        return written
+
+    def _with_banner(self, k: int, panels: np.ndarray, instructions: Sequence[str]) -> np.ndarray:
+        """The instruction (wrapped, two lines at most) and step above, the legend in words below."""
+        fr = self.frames[k]
+        h, w = panels.shape[:2]
+        img = Image.new("RGB", (w, h + BANNER + LEGEND), (255, 255, 255))
+        img.paste(Image.fromarray(panels), (0, BANNER))
+        draw = ImageDraw.Draw(img)
+        big, small = _font(15), _font(12)
+        i = int(fr["subtask"])
+        text = instructions[i] if i < len(instructions) else ""
+        total = max(f["subtask"] for f in self.frames) + 1
+        head = f"Subtask {i + 1}/{total} · step {self._local_step(k) + 1}"
+        draw.text((6, 3), head, fill=(60, 60, 60), font=small)
+        for row, line in enumerate(_wrap(text or "(no instruction recorded)", big, w - 12)[:2]):
+            draw.text((6, 18 + 19 * row), line, fill=(0, 0, 0), font=big)
+        legend = "yellow dot: agent · coloured line: path · orange +: frontiers · red dots: goal · pink ▲: reflection"
+        draw.text((6, h + BANNER + 4), legend, fill=(40, 40, 40), font=small)
+        return np.asarray(img)
+
+    def _local_step(self, k: int) -> int:
+        sub = self.frames[k]["subtask"]
+        return sum(1 for f in self.frames[:k] if f["subtask"] == sub)
 
     def _map_frame(self, k: int, background: np.ndarray, bounds: tuple[float, float, float, float], cmap: Any) -> np.ndarray:
         x0, z0, side, _ = bounds
@@ -125,8 +213,25 @@ class EpisodeRecorder:
             draw.polygon([(cx, cy - 6), (cx - 5, cy + 4), (cx + 5, cy + 4)], fill=(227, 119, 194), outline=(0, 0, 0))
         cx, cy = px(pts[-1][0], pts[-1][2])
         draw.ellipse([cx - 5, cy - 5, cx + 5, cy + 5], fill=(255, 191, 0), outline=(0, 0, 0))
-        draw.text((4, 4), f"step {k + 1}  subtask {fr['subtask'] + 1}", fill=(0, 0, 0))
         return np.asarray(img)
+
+
+def _wrap(text: str, font: Any, width: int) -> list[str]:
+    """Greedy word wrap of ``text`` to lines at most ``width`` pixels wide in ``font``."""
+    lines: list[str] = []
+    line = ""
+    for word in text.split():
+        trial = f"{line} {word}".strip()
+        if font.getlength(trial) <= width or not line:
+            line = trial
+        else:
+            lines.append(line)
+            line = word
+    if line:
+        lines.append(line)
+    if len(lines) > 2:
+        lines = [lines[0], lines[1][: max(len(lines[1]) - 1, 0)] + "…"]
+    return lines
 
 
 def _thumb(rgb: np.ndarray) -> np.ndarray:
@@ -167,3 +272,31 @@ def _blend_grid(canvas: np.ndarray, rgba: np.ndarray, origin: Sequence[float], r
     alpha = (vals[..., 3] * inside)[..., None]
     out = canvas.astype(np.float32) * (1 - alpha) + vals[..., :3] * 255.0 * alpha
     return out.clip(0, 255).astype(np.uint8)
+
+
+def write_episode_video(
+    folder: Path, stem: str, recorder: EpisodeRecorder, instructions: Sequence[str], floor_plan: FloorPlan | None
+) -> None:
+    """The episode's GIF (with its instructions) and its per-step frames, under their shared names."""
+    folder = Path(folder)
+    recorder.write(folder / files.video_name(stem), floor_plan=floor_plan, instructions=instructions)
+    recorder.write_frames(folder / files.frames_dir_name(stem), floor_plan=floor_plan)
+
+
+def write_goal_images(folder: Path, stem: str, env: Any, episode: Any) -> list[Path]:
+    """The picture of every image goal of ``episode`` (what the agent was given), as JPEG.
+
+    ``env.instruction(i)`` is what the runner handed the agent; it is asked again here, after the
+    episode, so the run page can show the goal picture beside the subtask.
+    """
+    written = []
+    for i, subtask in enumerate(episode.subtasks):
+        if getattr(subtask.goal_type, "value", subtask.goal_type) != "image":
+            continue
+        image = getattr(env.instruction(i), "image", None)
+        if image is None:
+            continue
+        target = Path(folder) / files.goal_image_name(stem, i)
+        Image.fromarray(np.asarray(image, dtype=np.uint8)).save(target, quality=85)
+        written.append(target)
+    return written
