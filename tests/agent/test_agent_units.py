@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from metanav.agent import VARIANTS, build_agent
-from metanav.agent.metanav import line_of_sight, path_reaches, walk_along
+from metanav.agent.geometry import line_of_sight, path_reaches, walk_along
 from metanav.config import available, load_config
 from metanav.mapping.navmap import NavigableMap
 from metanav.types import MapObject

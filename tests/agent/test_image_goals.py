@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from metanav.agent.metanav import _image_goal_rank
+from metanav.agent.image_goal import image_goal_rank as _image_goal_rank
 from metanav.config import load_config
 from metanav.envs.embedded import EmbeddedEnv
 from metanav.perception import build_perception
