@@ -2,14 +2,20 @@
 
 The server speaks the OpenAI wire format well enough for the real ``openai`` client: POST
 ``/v1/chat/completions`` → a ``chat.completion`` JSON. Each request pops the next scripted action
-(``ok``, ``status``, ``slow``, ``drop``, ``garbage``); with the script empty, ``responder(body)``
-answers. Every request body is recorded (decoded JSON) so tests can inspect messages and images.
+(``ok``, ``status``, ``slow``, ``drop``, ``garbage``, and the hostile ones: ``raw`` bytes such as
+invalid UTF-8 or lone-surrogate escapes, ``cut`` — a body cut off mid-way, ``error200`` — HTTP 200
+carrying an ``error`` object, ``stream`` — an event stream nobody asked for, ``huge`` — a 2 MB
+answer); with the script empty, ``cycle`` (a list of actions, taken in turn) or else
+``responder(body)`` answers. ``models`` (when set) is what GET ``/v1/models`` lists and the only
+models POST accepts (others get 404). Every request body is recorded (decoded JSON) so tests can
+inspect messages and images.
 """
 
 from __future__ import annotations
 
 import http.server
 import json
+import socket
 import threading
 import time
 from collections import deque
@@ -42,6 +48,9 @@ class FakeServer:
     headers: list[dict[str, str]] = field(default_factory=list)
     responder: Callable[[dict[str, Any]], str] | None = None
     reject_json_mode: bool = False  # answer 400 to requests with response_format (old servers)
+    cycle: list = field(default_factory=list)  # actions taken in turn once the script is empty
+    models: list[str] | None = None  # served models (None: any name, no /models listing)
+    listing: list[str] | None = None  # what /models lists when it differs from `models` (llama.cpp)
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     @property
@@ -72,15 +81,30 @@ def _handler(server: FakeServer) -> type:
             self.end_headers()
             self.wfile.write(body)
 
+        def do_GET(self) -> None:
+            listed = server.listing if server.listing is not None else server.models
+            if not self.path.rstrip("/").endswith("/models") or listed is None:
+                self._send(404, json.dumps({"error": {"message": "not found", "code": 404}}).encode())
+                return
+            data = [{"id": m, "object": "model", "created": 0, "owned_by": "test"} for m in listed]
+            self._send(200, json.dumps({"object": "list", "data": data}).encode())
+
         def do_POST(self) -> None:
             length = int(self.headers.get("content-length", 0))
             body = json.loads(self.rfile.read(length) or b"{}")
             with server.lock:
                 server.requests.append(body)
                 server.headers.append({k.lower(): v for k, v in self.headers.items()})
-                action = server.script.popleft() if server.script else ("auto",)
+                if server.script:
+                    action = server.script.popleft()
+                elif server.cycle:
+                    action = server.cycle[(len(server.requests) - 1) % len(server.cycle)]
+                else:
+                    action = ("auto",)
                 if server.reject_json_mode and "response_format" in body:
                     action = ("status", 400)
+                if server.models is not None and body.get("model") not in server.models:
+                    action = ("status", 404)
             try:
                 self._act(action, body)
             except (BrokenPipeError, ConnectionResetError):
@@ -107,6 +131,32 @@ def _handler(server: FakeServer) -> type:
                 self._send(200, b"<html>definitely not json", ctype="application/json")
             elif kind == "empty_choices":
                 self._send(200, json.dumps({**completion(""), "choices": []}).encode())
+            elif kind == "raw":  # ("raw", bytes[, content type]): any body, e.g. invalid UTF-8
+                self._send(200, action[1], ctype=action[2] if len(action) > 2 else "application/json")
+            elif kind == "cut":  # ("cut", text): announce the whole completion, send half, hang up
+                full = json.dumps(completion(action[1])).encode()
+                self.send_response(200)
+                self.send_header("content-type", "application/json")
+                self.send_header("content-length", str(len(full)))
+                self.end_headers()
+                self.wfile.write(full[: len(full) // 2])
+                self.wfile.flush()
+                self.close_connection = True
+                self.connection.shutdown(2)
+            elif kind == "half_json":  # ("half_json", text): a complete HTTP body holding half a JSON
+                full = json.dumps(completion(action[1])).encode()
+                self._send(200, full[: len(full) // 2])
+            elif kind == "error200":  # ("error200", code, message): HTTP 200 with an error object
+                err = {"error": {"message": action[2], "type": "server_error", "code": action[1]}}
+                self._send(200, json.dumps(err).encode())
+            elif kind == "stream":  # ("stream", text): server-sent events although stream was not asked
+                pieces = [action[1][i : i + 7] for i in range(0, len(action[1]), 7)]
+                events = [{"id": "c", "object": "chat.completion.chunk", "choices": [{"index": 0, "delta": {"content": p}}]}
+                          for p in pieces]
+                sse = "".join(f"data: {json.dumps(e)}\n\n" for e in events) + "data: [DONE]\n\n"
+                self._send(200, sse.encode(), ctype="text/event-stream")
+            elif kind == "huge":  # ("huge", prefix, n_bytes): an answer of prefix + n_bytes of filler
+                self._send(200, json.dumps(completion(action[1] + "x" * int(action[2]))).encode())
             else:
                 raise ValueError(f"unknown scripted action {kind!r}")
 
@@ -127,6 +177,15 @@ def fake_server():
         httpd.shutdown()
         httpd.server_close()
         thread.join(timeout=5)
+
+
+@pytest.fixture
+def dead_url() -> str:
+    """A base URL on 127.0.0.1 where nothing listens (the port was just bound and released)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    return f"http://127.0.0.1:{port}/v1"
 
 
 # ---------------------------------------------------------------------------- small real inputs

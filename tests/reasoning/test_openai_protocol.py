@@ -176,7 +176,7 @@ def test_persistent_failure_falls_back_bounded(fake_server, kit, caplog):
     req = scoring_request(kit, with_views=False)
     fake_server.push(*[("status", 500)] * 10)
     sleeps: list[float] = []
-    backend = make_backend(fake_server, sleeps=sleeps)
+    backend = make_backend(fake_server, sleeps=sleeps, breaker_failures=0)  # the retry schedule alone
     with caplog.at_level(logging.DEBUG):
         res = backend.score_frontiers(req)
     assert res.status == "fallback" and set(res.scores.values()) == {0.5}

@@ -293,6 +293,7 @@ class LedgerSnapshot:
     completion_tokens: int = 0
     api_requests: int = 0
     cache_hits: int = 0
+    events: list[str] = field(default_factory=list)  # endpoint events (circuit opened / closed), in order
 
     @property
     def total_calls(self) -> int:
@@ -316,6 +317,7 @@ class LedgerSnapshot:
             "completion_tokens": self.completion_tokens,
             "api_requests": self.api_requests,
             "cache_hits": self.cache_hits,
+            "events": list(self.events),
         }
 
 
@@ -350,6 +352,11 @@ class CallLedger:
             s.api_requests += int(info.api_requests)
             s.cache_hits += int(info.cached)
 
+    def note_event(self, text: str) -> None:
+        """Record something that happened to the endpoint (not one call), e.g. the circuit opening."""
+        with self._lock:
+            self._snap.events.append(str(text))
+
     def snapshot(self) -> LedgerSnapshot:
         """A copy of the counts so far (safe to keep while the ledger goes on counting)."""
         with self._lock:
@@ -361,6 +368,8 @@ class CallLedger:
 
 
 def _copy(value: Any) -> Any:
+    if isinstance(value, list):
+        return list(value)
     if isinstance(value, dict):
         return {k: list(v) if isinstance(v, list) else v for k, v in value.items()}
     return value

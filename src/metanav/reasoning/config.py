@@ -32,6 +32,18 @@ class ReasoningConfig:
     max_calls: int = 0  # per-run budget of HTTP requests (0 = unlimited); beyond it → fallback
     max_tokens: int = 0  # per-run budget of prompt+completion tokens (0 = unlimited)
     seed: int = 0  # jitter seed, so retry timing is reproducible in tests
+    # --- a bad endpoint cannot poison or stall a run (see docs/reasoning.md "Faults") -------------
+    max_answer_chars: int = 20_000  # model answer text beyond this is cut before parsing (recorded repair)
+    max_field_chars: int = 4_000  # any one string in a parsed answer (reason, evidence, summary …)
+    max_list_items: int = 64  # any one list / mapping in a parsed answer (avoid, try, reasons …)
+    breaker_failures: int = 3  # consecutive failed requests (refused, time-out, 5xx) that open the
+    #   circuit: requests then fail fast without being sent (0 = no breaker)
+    breaker_cooldown_s: float = 30.0  # how long an open circuit refuses requests before one trial
+    call_budget_s: float = 120.0  # model wall time of one logical call, retries and re-asks included (0 = no cap)
+    episode_budget_s: float = 1800.0  # model wall time of one episode; beyond it calls fall back (0 = no cap)
+    preflight_timeout_s: float = 10.0  # the check before the first episode (list models / a 1-token request)
+    allow_offline_fallback: bool = False  # go on when the preflight fails: every call then falls back
+    fallback_warn_share: float = 0.05  # reports open with a warning when more calls than this fell back
     # --- response cache --------------------------------------------------------------------------
     cache_mode: str = "off"  # off | read-write | record (always ask, store) | replay (stored only)
     cache_path: str = "outputs/cache/reasoning.sqlite"  # SQLite file keyed by sha256 of the request

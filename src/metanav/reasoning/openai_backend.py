@@ -19,13 +19,14 @@ repr, a log line or the cache.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
 import random
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from email.utils import parsedate_to_datetime
 from typing import Any
 
@@ -54,8 +55,10 @@ from metanav.reasoning.base import (
     TargetCheck,
     TargetCheckRequest,
 )
+from metanav.reasoning.breaker import CircuitBreaker
 from metanav.reasoning.cache import ResponseCache, request_key
 from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.health import check_endpoint
 from metanav.reasoning.images import encode_image
 from metanav.reasoning.parsing import (
     Parsed,
@@ -66,6 +69,9 @@ from metanav.reasoning.parsing import (
     parse_text_field,
 )
 from metanav.reasoning.rules import rule_summary
+from metanav.reasoning.sanitize import clean_text, clean_value, sendable
+from metanav.reasoning.time_budget import ModelTimeBudget
+from metanav.reasoning.wire import ServerFault, WireCompletion, read_completion
 from metanav.types import GoalType, Reflection
 
 log = logging.getLogger(__name__)
@@ -82,6 +88,16 @@ class TransportError(ReasoningError):
         self.requests = requests  # HTTP requests spent before giving up (for the ledger)
 
 
+class LocalRequestError(ReasoningError):
+    """Our side could not build or send the request (encoding, validation, a bug): never retried."""
+
+
+# Errors our own code can raise while building a request or reading an answer. They fail the call
+# at once (recorded, then the documented fallback); retrying would only repeat them.
+_OUR_SIDE_ERRORS = (UnicodeError, ValueError, TypeError, AttributeError, KeyError, IndexError, OverflowError,
+                    RecursionError)
+
+
 @dataclass
 class _Completion:
     text: str
@@ -89,28 +105,33 @@ class _Completion:
     completion_tokens: int | None
     cached: bool
     requests: int
+    notes: list[str] = field(default_factory=list)  # repairs made at the boundary (cleaning, streams)
+    retried: list[str] = field(default_factory=list)  # server faults of the requests before the answer
 
 
-class _BadBody(ValueError):
-    """A 200 response that is not a chat completion (garbage, no choices, no message)."""
+def _connection_label(exc: openai.APIConnectionError) -> str:
+    """What went wrong under a connection error: refused, cut-off body, or another transport fault."""
+    cause = exc.__cause__
+    text = f"{type(cause).__name__}: {cause}" if cause is not None else str(exc)
+    lowered = text.lower()
+    if "refused" in lowered:
+        return "connection refused"
+    if "incomplete" in lowered or "peer closed" in lowered or "remoteprotocol" in lowered:
+        return "body cut off mid-way (connection closed early)"
+    return f"connection error ({type(cause).__name__ if cause is not None else 'unknown'})"
 
 
-def _extract(resp: Any) -> tuple[str, int | None, int | None]:
-    choices = getattr(resp, "choices", None)
-    if not choices:
-        raise _BadBody(f"response has no choices ({type(resp).__name__})")
-    message = getattr(choices[0], "message", None)
-    content = getattr(message, "content", None)
-    if not isinstance(content, str):
-        refusal = getattr(message, "refusal", None)
-        if isinstance(refusal, str):
-            content = refusal  # the parser sees it and re-asks / falls back
-        else:
-            raise _BadBody("response message has no text content")
-    usage = getattr(resp, "usage", None)
-    pt = getattr(usage, "prompt_tokens", None)
-    ct = getattr(usage, "completion_tokens", None)
-    return content, (int(pt) if isinstance(pt, int) else None), (int(ct) if isinstance(ct, int) else None)
+def _check_encodable(payload: dict[str, Any]) -> None:
+    """Serialise the request the way the wire will (UTF-8 JSON); raise LocalRequestError if it cannot."""
+    try:
+        json.dumps(payload, ensure_ascii=False, allow_nan=False).encode("utf-8")
+    except _OUR_SIDE_ERRORS as exc:
+        raise LocalRequestError(f"request could not be encoded on our side ({type(exc).__name__}: {exc}); not sent") from None
+
+
+def endpoint_label(base_url: str | None) -> str:
+    """The endpoint as a stable string (the OpenAI API when no base URL is set), no trailing slash."""
+    return (base_url or "https://api.openai.com/v1").rstrip("/")
 
 
 def retry_after_s(headers: Any) -> float | None:
@@ -149,16 +170,22 @@ class OpenAIBackend:
         config: ReasoningConfig,
         client: Any = None,
         sleep: Callable[[float], None] = time.sleep,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         _validate(config)
         self.config = config
         self.ledger = CallLedger()
         self.base_url = config.base_url or os.environ.get("OPENAI_BASE_URL") or None
+        self.endpoint = endpoint_label(self.base_url)
         self._sleep = sleep
+        self._clock = clock
         self._rng = random.Random(config.seed)
         self._requests = 0
         self._tokens = 0
         self._json_rejected = False  # set when the endpoint answers HTTP 400 to response_format
+        self.breaker = CircuitBreaker(int(config.breaker_failures), float(config.breaker_cooldown_s), clock)
+        self._events_seen = 0  # breaker events already copied into the ledger
+        self.time_budget = ModelTimeBudget(float(config.call_budget_s), float(config.episode_budget_s), clock)
         self._cache = None if config.cache_mode == "off" else ResponseCache(config.cache_path, config.cache_mode)
         self._client = client
         if client is None:
@@ -179,7 +206,7 @@ class OpenAIBackend:
 
     @property
     def requests_sent(self) -> int:
-        """HTTP requests sent by this backend so far (retries included; cache hits excluded)."""
+        """HTTP requests sent by this backend so far (retries included; cache hits and preflight excluded)."""
         return self._requests
 
     @property
@@ -192,6 +219,22 @@ class OpenAIBackend:
         close = getattr(self._client, "close", None)
         if callable(close):
             close()
+
+    # --------------------------------------------------------------------------------- preflight
+
+    def preflight(self) -> None:
+        """Check, before any episode, that the endpoint answers and knows the configured model(s).
+
+        Lists the endpoint's models; a model missing from the list (llama.cpp lists a file name but
+        serves any name) is confirmed with a 1-token request. Raises :class:`ReasoningError` with one
+        line naming the endpoint and the fix. Skipped in replay mode (no request is ever sent).
+        """
+        if self._cache is not None and self._cache.mode == "replay":
+            return
+        check_endpoint(self._client, self.endpoint, self._models_to_check(), float(self.config.preflight_timeout_s))
+
+    def _models_to_check(self) -> list[str]:
+        return list(dict.fromkeys(m for m in (self.config.model, self.config.llm_model) if m))
 
     # ---------------------------------------------------------------------------------- transport
 
@@ -218,22 +261,43 @@ class OpenAIBackend:
             params["response_format"] = {"type": "json_object"}
         return params
 
-    def _request(self, kind: str, params: dict[str, Any], messages: list[dict[str, Any]]) -> _Completion:
-        """One completion with bounded retries; raises TransportError / BudgetExhausted."""
+    def _send(self, params: dict[str, Any], messages: list[dict[str, Any]], timeout: float) -> WireCompletion:
+        """One HTTP request; the raw body is classified by :func:`~metanav.reasoning.wire.read_completion`."""
+        raw = self._client.chat.completions.with_raw_response.create(messages=messages, timeout=timeout, **params)
+        return read_completion(str(raw.headers.get("content-type", "")), raw.http_response.content)
+
+    def _request(self, kind: str, params: dict[str, Any], messages: list[dict[str, Any]], deadline: float) -> _Completion:
+        """One completion with bounded retries; raises TransportError / BudgetExhausted / LocalRequestError.
+
+        Only what the server did is retried (429, 5xx, 408/409, time-outs, dropped connections, bodies
+        that are not a completion); every failed request feeds the circuit breaker, and no retry
+        starts after ``deadline`` (the call's share of the model-time budget).
+        """
         c = self.config
+        _check_encodable({"messages": messages, **params})
         sent = 0
-        last = ""
+        last = "no request sent"
+        faults: list[str] = []
         for attempt in range(int(c.max_retries) + 1):
             self._check_budget()
+            if not self.breaker.allow():
+                raise TransportError(
+                    f"{kind}: circuit open after repeated failures of {self.endpoint} (last: {last}); "
+                    f"failing fast for {self.breaker.seconds_left():.0f} s more", sent)
+            left = deadline - self._clock()
+            if left <= 0:
+                raise TransportError(f"{kind}: call time budget spent after {sent} requests (last: {last})", sent)
             self._requests += 1
             sent += 1
             hint: float | None = None
             try:
-                resp = self._client.chat.completions.create(messages=messages, timeout=float(c.timeout_s), **params)
-                text, pt, ct = _extract(resp)
-                self._tokens += int(pt or 0) + int(ct or 0)
-                return _Completion(text, pt, ct, False, sent)
+                wire = self._send(params, messages, min(float(c.timeout_s), left))
+                self.breaker.success()
+                self._tokens += int(wire.prompt_tokens or 0) + int(wire.completion_tokens or 0)
+                retried = [f"retried after: {f}" for f in faults]
+                return _Completion(wire.text, wire.prompt_tokens, wire.completion_tokens, False, sent, list(wire.notes), retried)
             except openai.RateLimitError as exc:
+                self.breaker.success()  # the server is alive, only busy: Retry-After says when
                 hint = retry_after_s(getattr(exc.response, "headers", None))
                 last = "HTTP 429 rate limited"
             except openai.APIStatusError as exc:
@@ -242,39 +306,64 @@ class OpenAIBackend:
                     # some servers (older vLLM / llama.cpp builds) reject JSON mode: ask without it from
                     # now on; the prompt still asks for JSON and the parser copes with prose around it
                     log.warning("%s: endpoint rejected response_format (HTTP 400); continuing without JSON mode", kind)
+                    self.breaker.success()
                     self._json_rejected = True
                     params = {k: v for k, v in params.items() if k != "response_format"}
                     continue
                 if exc.status_code < 500 and exc.status_code not in (408, 409):
+                    self.breaker.success()
                     raise TransportError(f"{kind}: endpoint refused the request ({last})", sent) from None
                 hint = retry_after_s(getattr(exc.response, "headers", None))
+                self.breaker.failure(last)
             except openai.APITimeoutError:
-                last = f"timeout after {c.timeout_s:g} s"
-            except openai.APIConnectionError:
-                last = "connection error"
-            except (_BadBody, ValueError, TypeError, AttributeError) as exc:
-                last = f"malformed response body ({type(exc).__name__})"
+                last = f"timeout after {min(float(c.timeout_s), left):g} s"
+                self.breaker.failure(last)
+            except openai.APIConnectionError as exc:
+                last = _connection_label(exc)
+                self.breaker.failure(last)
+            except ServerFault as fault:
+                last = fault.reason
+                if not fault.retry:
+                    self.breaker.success()
+                    raise TransportError(f"{kind}: endpoint refused the request ({last})", sent) from None
+                self.breaker.failure(last)
+            faults.append(last)
+            if self.breaker.is_open:
+                raise TransportError(f"{kind}: circuit opened after repeated failures of {self.endpoint} "
+                                     f"(last: {last}); later calls fail fast", sent)
             if attempt < c.max_retries:
                 delay = self._backoff(attempt, hint)
+                if self._clock() + delay >= deadline:
+                    raise TransportError(f"{kind}: call time budget spent after {sent} requests (last: {last})", sent)
                 log.warning("%s request failed (%s); retry %d/%d in %.2f s", kind, last, attempt + 1, c.max_retries, delay)
                 self._sleep(delay)
         raise TransportError(f"{kind}: no completion after {sent} requests (last: {last})", sent)
 
-    def _complete(self, kind: str, model: str, messages: list[dict[str, Any]], json_mode: bool) -> _Completion:
+    def _complete(
+        self, kind: str, model: str, messages: list[dict[str, Any]], json_mode: bool, deadline: float
+    ) -> _Completion:
         params = self._params(model, json_mode)
-        key = request_key({"params": params, "messages": messages}) if self._cache is not None else ""
+        outgoing = sendable(messages)
+        key = ""
+        if self._cache is not None:
+            key = request_key({"endpoint": self.endpoint, "params": params, "messages": outgoing})
+        comp: _Completion | None = None
         if self._cache is not None and self._cache.reads:
             hit = self._cache.get(key)
             if hit is not None:
-                return _Completion(str(hit["text"]), hit.get("prompt_tokens"), hit.get("completion_tokens"), True, 0)
-            if self._cache.mode == "replay":
+                comp = _Completion(str(hit["text"]), hit.get("prompt_tokens"), hit.get("completion_tokens"), True, 0)
+            elif self._cache.mode == "replay":
                 raise CacheMissError(
                     f"replay mode: no recorded answer for this {kind} request (key {key[:16]}) in "
                     f"{self._cache.path}; the run differs from the recording (config, seed or code changed). "
                     f"Use reasoning.cache_mode=read-write to fill the gaps."
                 )
-        comp = self._request(kind, params, messages)
-        if self._cache is not None:
+        if comp is None:
+            comp = self._request(kind, params, outgoing, deadline)
+        # the boundary: nothing below (parser, memory, prompts, cache, records) sees uncleaned text
+        comp.text, repairs = clean_text(comp.text, int(self.config.max_answer_chars))
+        comp.notes += repairs.notes()
+        if self._cache is not None and not comp.cached:
             self._cache.put(
                 key,
                 kind,
@@ -294,19 +383,70 @@ class OpenAIBackend:
         build: Callable[[Any, CallInfo], Any],
         fallback: Callable[[CallInfo], Any],
         json_mode: bool = True,
+        episode: str | None = None,
     ) -> Any:
+        """One logical call: ask, parse, re-ask on an unusable answer, else the documented fallback.
+
+        ``episode`` (the instruction's episode id; None for evaluation-side calls) is charged the
+        call's wall time against ``reasoning.episode_budget_s``.
+        """
         t0 = time.perf_counter()
+        started = self._clock()
         info = CallInfo(attempts=0)
+        try:
+            deadline = self.time_budget.deadline(episode)
+            return self._ask(kind, model, messages, parse, build, fallback, json_mode, deadline, t0, info)
+        except BudgetExhausted as exc:
+            info.status, info.error = "fallback", str(exc)
+            log.warning("%s call fell back: %s", kind, info.error)
+            return self._finish(kind, t0, info, None, None, False, fallback)
+        finally:
+            self.time_budget.spend(episode, self._clock() - started)
+
+    def _ask(
+        self,
+        kind: str,
+        model: str,
+        messages: list[dict[str, Any]],
+        parse: Callable[[str], Parsed[Any]],
+        build: Callable[[Any, CallInfo], Any],
+        fallback: Callable[[CallInfo], Any],
+        json_mode: bool,
+        deadline: float,
+        t0: float,
+        info: CallInfo,
+    ) -> Any:
         conversation = list(messages)
         problems: list[str] = []
         all_cached = True
         pt = ct = None
-        for ask in range(int(self.config.max_reasks) + 1):
+        c = self.config
+        for ask in range(int(c.max_reasks) + 1):
+            if ask > 0 and self._clock() >= deadline:
+                problems.append(f"{kind}: call time budget spent before re-ask {ask}")
+                break
             try:
-                comp = self._complete(kind, model, conversation, json_mode)
+                comp = self._complete(kind, model, conversation, json_mode, deadline)
+                parsed = parse(comp.text)
+                value = None
+                if parsed.ok:
+                    value, repairs = clean_value(parsed.value, int(c.max_field_chars), int(c.max_list_items))
+                    parsed.notes += repairs.notes()
+                    if repairs:
+                        parsed.status = "repaired"
             except (TransportError, BudgetExhausted) as exc:
                 problems.append(str(exc))
                 info.api_requests += int(getattr(exc, "requests", 0))
+                all_cached = False
+                break
+            except LocalRequestError as exc:
+                problems.append(f"{kind}: {exc}")
+                all_cached = False
+                break
+            except _OUR_SIDE_ERRORS as exc:
+                # our bug, not the server's: fail this call now (recorded), never retry it
+                log.exception("%s call failed on our side", kind)
+                problems.append(f"{kind}: our-side error, not retried ({type(exc).__name__}: {exc})")
                 all_cached = False
                 break
             info.attempts += 1
@@ -317,13 +457,12 @@ class OpenAIBackend:
             if comp.completion_tokens is not None:
                 ct = (ct or 0) + comp.completion_tokens
             info.raw_text = comp.text
-            parsed = parse(comp.text)
             if parsed.ok:
-                info.status = "parsed" if ask == 0 and parsed.status == "parsed" else "repaired"
-                info.error = "; ".join(problems + parsed.notes)
-                value = parsed.value
+                clean = ask == 0 and parsed.status == "parsed" and not comp.notes
+                info.status = "parsed" if clean else "repaired"
+                info.error = "; ".join(problems + comp.retried + comp.notes + parsed.notes)
                 return self._finish(kind, t0, info, pt, ct, all_cached, lambda i, v=value: build(v, i))
-            problems.append(parsed.error)
+            problems += comp.retried + comp.notes + [parsed.error]
             conversation = conversation + [
                 {"role": "assistant", "content": comp.text},
                 {"role": "user", "content": templates.reask_prompt(parsed.error)},
@@ -339,6 +478,10 @@ class OpenAIBackend:
         info.cached = cached and info.attempts > 0
         result = make(info)
         self.ledger.record(kind, result)
+        fresh = self.breaker.events[self._events_seen:]
+        for event in fresh:
+            self.ledger.note_event(event)
+        self._events_seen += len(fresh)
         return result
 
     # ---------------------------------------------------------------------------------- messages
@@ -380,7 +523,8 @@ class OpenAIBackend:
         if not ids:
             return self._finish("navigation", time.perf_counter(), CallInfo(attempts=0), None, None, False,
                                 lambda i: FrontierScores(scores={}, **vars(i)))
-        return self._call("navigation", self.config.model, messages, lambda t: parse_frontier_scores(t, ids), build, fallback)
+        return self._call("navigation", self.config.model, messages, lambda t: parse_frontier_scores(t, ids), build,
+                          fallback, episode=_episode(request.instruction))
 
     def check_target(self, request: TargetCheckRequest) -> TargetCheck:
         views = request.recent_views[-MAX_TARGET_VIEWS:]
@@ -396,7 +540,8 @@ class OpenAIBackend:
         def fallback(info: CallInfo) -> TargetCheck:
             return TargetCheck(found=False, **vars(info))
 
-        return self._call("target_check", self.config.model, messages, lambda t: parse_target_check(t, ids), build, fallback)
+        return self._call("target_check", self.config.model, messages, lambda t: parse_target_check(t, ids), build,
+                          fallback, episode=_episode(request.instruction))
 
     def reflect(self, request: ReflectionRequest) -> ReflectionResult:
         prompt = templates.reflection_prompt(request, self.config.reflection_visit_radius_m)
@@ -410,7 +555,8 @@ class OpenAIBackend:
         def fallback(info: CallInfo) -> ReflectionResult:
             return ReflectionResult(reflection=Reflection([], [], "", step=request.step), **vars(info))
 
-        return self._call("reflection", self._llm, messages, lambda t: parse_reflection(t, fids), build, fallback)
+        return self._call("reflection", self._llm, messages, lambda t: parse_reflection(t, fids), build, fallback,
+                          episode=_episode(request.instruction))
 
     def summarize(self, request: SummaryRequest) -> SummaryResult:
         messages = [self._system(), {"role": "user", "content": templates.summary_prompt(request)}]
@@ -421,7 +567,8 @@ class OpenAIBackend:
         def fallback(info: CallInfo) -> SummaryResult:
             return SummaryResult(text=rule_summary(request), **vars(info))
 
-        return self._call("summary", self._llm, messages, lambda t: parse_text_field(t, "summary", "text"), build, fallback)
+        return self._call("summary", self._llm, messages, lambda t: parse_text_field(t, "summary", "text"), build,
+                          fallback, episode=_episode(request.instruction))
 
     def answer(self, request: AnswerRequest) -> AnswerResult:
         views = request.views[:MAX_ANSWER_VIEWS]
@@ -436,7 +583,8 @@ class OpenAIBackend:
             return AnswerResult(text=FALLBACK_ANSWER, **vars(info))
 
         return self._call(
-            "answer", self.config.model, messages, lambda t: parse_text_field(t, "answer", "text", max_chars=500), build, fallback
+            "answer", self.config.model, messages, lambda t: parse_text_field(t, "answer", "text", max_chars=500), build,
+            fallback, episode=_episode(request.instruction),
         )
 
     def judge(self, request: JudgeRequest) -> JudgeResult:
@@ -456,6 +604,11 @@ class OpenAIBackend:
         )
 
 
+def _episode(instruction: Any) -> str | None:
+    """The episode a call is charged to (``reasoning.episode_budget_s``); None when it has no id."""
+    return str(instruction.episode_id) or None
+
+
 def _validate(c: ReasoningConfig) -> None:
     if c.cache_mode not in ("off", "read-write", "record", "replay"):
         raise ValueError(f"reasoning.cache_mode must be off|read-write|record|replay, got {c.cache_mode!r}")
@@ -463,10 +616,18 @@ def _validate(c: ReasoningConfig) -> None:
         raise ValueError(f"reasoning.image_size must be positive, got {c.image_size}")
     if c.timeout_s <= 0:
         raise ValueError(f"reasoning.timeout_s must be positive, got {c.timeout_s}")
-    for name in ("max_retries", "max_reasks", "max_calls", "max_tokens", "max_completion_tokens"):
+    for name in ("max_retries", "max_reasks", "max_calls", "max_tokens", "max_completion_tokens", "breaker_failures"):
         if int(getattr(c, name)) < 0:
             raise ValueError(f"reasoning.{name} must be >= 0, got {getattr(c, name)}")
     if c.backoff_base_s < 0 or c.backoff_max_s < 0:
         raise ValueError("reasoning.backoff_base_s and backoff_max_s must be >= 0")
+    for name in ("max_answer_chars", "max_field_chars", "max_list_items"):
+        if int(getattr(c, name)) <= 0:
+            raise ValueError(f"reasoning.{name} must be positive, got {getattr(c, name)}")
+    for name in ("breaker_cooldown_s", "call_budget_s", "episode_budget_s"):
+        if not float(getattr(c, name)) >= 0:
+            raise ValueError(f"reasoning.{name} must be >= 0 s (0 = no cap), got {getattr(c, name)}")
+    if not c.preflight_timeout_s > 0:
+        raise ValueError(f"reasoning.preflight_timeout_s must be positive, got {c.preflight_timeout_s}")
     if not c.model:
         raise ValueError("reasoning.model must name a model")
