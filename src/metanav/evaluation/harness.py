@@ -129,9 +129,18 @@ class DefaultFactory:
             except ImportError as exc:
                 raise ConfigError(f"eval.env=habitat (real benchmark files) needs habitat-sim: {exc}") from exc
         if config.reasoning.backend != "offline":
-            # Cheap for remote backends (no request is sent): a missing key or URL fails here, once,
-            # instead of in every worker. The offline backend is skipped: it would load MiniLM twice.
-            self.make_backend(config).close()
+            # A missing key or URL, a dead endpoint or an unknown model fails here, once, before any
+            # episode (one listing / 1-token request). The offline backend is skipped: it would load MiniLM twice.
+            from metanav.reasoning.base import ReasoningError
+            from metanav.reasoning.health import run_preflight
+
+            backend = self.make_backend(config)
+            try:
+                run_preflight(backend, bool(config.reasoning.allow_offline_fallback))
+            except ReasoningError as exc:
+                raise ConfigError(str(exc)) from None
+            finally:
+                backend.close()
 
     def make_env(self, config: MetaNavConfig) -> Any:
         if env_kind(config) == "embedded":
