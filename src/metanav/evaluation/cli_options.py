@@ -51,6 +51,8 @@ def add_run_arguments(parser: argparse.ArgumentParser, agent: bool = True) -> No
     parser.add_argument("--env", choices=("auto", "embedded", "habitat"), default=None,
                         help="environment (default auto: embedded without --data, habitat with it)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--allow-offline-fallback", action="store_true",
+                        help="go on when the model endpoint fails its preflight: every call then falls back")
     parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. planner.alpha=0.5")
 
 
@@ -64,6 +66,8 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
             out.append(f"{key}={value}")
     if getattr(args, "no_progress", False):
         out.append("eval.progress=false")
+    if getattr(args, "allow_offline_fallback", False):
+        out.append("reasoning.allow_offline_fallback=true")
     return out
 
 

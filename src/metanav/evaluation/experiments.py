@@ -106,4 +106,7 @@ def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]]
             "the code changed between configurations, so differences may not be the configurations'.\n"
         )
     (out / "report.md").write_text(text, encoding="utf-8")
+    from metanav.viz.html import write_experiment_page
+
+    write_experiment_page(out, rows, title)  # report.html: paired table and links into each run's page
     return table
