@@ -9,16 +9,17 @@ does not exist is an error that names the key — before any episode runs.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, is_dataclass
+from difflib import get_close_matches
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Union, get_args, get_origin, get_type_hints
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
 from metanav.agent.config import AgentConfig
-from metanav.envs.config import SensorConfig, SimConfig
+from metanav.envs.config import EnvConfig, SensorConfig, SimConfig
 from metanav.envs.habitat_config import HabitatConfig
 from metanav.evaluation.config import EvalConfig
 from metanav.mapping.config import MappingConfig
@@ -40,6 +41,7 @@ class MetaNavConfig:
     reflection: ReflectionConfig = field(default_factory=ReflectionConfig)
     agent: AgentConfig = field(default_factory=AgentConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)  # how moves are executed (env.motion)
     habitat: HabitatConfig = field(default_factory=HabitatConfig)  # habitat-sim env only (issue 7)
 
 
@@ -70,18 +72,112 @@ def _merge(base: DictConfig, other: Any, source: str) -> DictConfig:
     try:
         merged = OmegaConf.merge(base, other)
     except (ConfigKeyError, ConfigAttributeError, ValidationError) as exc:
-        raise ConfigError(f"{source}: {exc.msg if hasattr(exc, 'msg') else exc}") from exc
+        raise ConfigError(f"{source}: {_plain_error(base, exc, _value_text(exc))}") from exc
     assert isinstance(merged, DictConfig)
     return merged
 
 
-def parse_overrides(overrides: Iterable[str]) -> DictConfig:
-    """``["planner.alpha=0.5", ...]`` → a config tree; malformed entries raise ``ConfigError``."""
-    items = list(overrides)
-    for item in items:
-        if "=" not in item or item.startswith("="):
-            raise ConfigError(f"override {item!r} is not of the form key=value")
-    return OmegaConf.from_dotlist(items)
+def parse_overrides(overrides: Iterable[str]) -> list[tuple[str, DictConfig]]:
+    """``["planner.alpha=0.5", ...]`` → ``[(text, tree), ...]``, one small tree per override, so an
+    error can name the very override it comes from; malformed entries raise ``ConfigError``."""
+    out = []
+    for item in overrides:
+        key = item.partition("=")[0].strip()
+        if "=" not in item or not key:
+            raise ConfigError(f"override {item!r} is not of the form key=value (e.g. planner.alpha=0.5)")
+        try:
+            out.append((item, OmegaConf.from_dotlist([item])))
+        except Exception as exc:  # noqa: BLE001 - the YAML parser's errors vary; all mean "unreadable value"
+            raise ConfigError(f"override {item!r}: the value cannot be read ({exc})") from exc
+    return out
+
+
+def _apply_overrides(cfg: DictConfig, overrides: Iterable[str]) -> DictConfig:
+    for item, tree in parse_overrides(overrides):
+        key, _, value = item.partition("=")
+        try:
+            cfg = OmegaConf.merge(cfg, tree)
+        except (ConfigKeyError, ConfigAttributeError, ValidationError) as exc:
+            raise ConfigError(f"override {item}: {_plain_error(cfg, exc, repr(value), key.strip())}") from exc
+        assert isinstance(cfg, DictConfig)
+    return cfg
+
+
+# --------------------------------------------------------------------------------------------------
+# Errors in plain words (no OmegaConf internals)
+# --------------------------------------------------------------------------------------------------
+
+_TYPE_WORDS = {
+    int: "a whole number (e.g. 3)",
+    float: "a number (e.g. 0.5)",
+    bool: "true or false",
+    str: "text",
+}
+
+
+def _value_text(exc: Exception) -> str:
+    value = getattr(exc, "value", None)
+    return "nothing" if value is None else repr(value)
+
+
+def _type_words(hint: Any) -> str:
+    if hint in _TYPE_WORDS:
+        return _TYPE_WORDS[hint]
+    if is_dataclass(hint):
+        return "a section of settings (set its keys one by one)"
+    origin, args = get_origin(hint), get_args(hint)
+    if origin in (list, tuple):
+        return "a list, e.g. [a, b]"
+    if origin is dict:
+        return "a mapping, e.g. {a: 1}"
+    if origin is Union or (origin is not None and type(None) in args):
+        inner = [a for a in args if a is not type(None)]
+        words = " or ".join(_type_words(a) for a in inner)
+        return f"{words} or null" if type(None) in args else words
+    return getattr(hint, "__name__", str(hint))
+
+
+def _section(cfg: DictConfig, dotted: str) -> DictConfig | None:
+    node = OmegaConf.select(cfg, dotted) if dotted else cfg
+    return node if isinstance(node, DictConfig) else None
+
+
+def _expected_type(cfg: DictConfig, key: str) -> str | None:
+    parent_key, _, leaf = key.rpartition(".")
+    parent = _section(cfg, parent_key)
+    cls = OmegaConf.get_type(parent) if parent is not None else None
+    if cls is None or not is_dataclass(cls):
+        return None
+    hint = get_type_hints(cls).get(leaf)
+    return None if hint is None else _type_words(hint)
+
+
+def _unknown_key(cfg: DictConfig, key: str) -> str:
+    parent_key, _, leaf = key.rpartition(".")
+    parent = _section(cfg, parent_key)
+    where = f"section {parent_key}" if parent_key else "the top level"
+    if parent is None:
+        return f"there is no setting {key}"
+    known = [str(k) for k in parent.keys()]
+    close = get_close_matches(leaf, known, n=3)
+    name = (lambda k: f"{parent_key}.{k}" if parent_key else k)
+    if close:
+        return f"there is no setting {key}; did you mean {' or '.join(name(c) for c in close)}?"
+    return f"there is no setting {key}; {where} has: {', '.join(known)}"
+
+
+def _plain_error(cfg: DictConfig, exc: Exception, value: str, key: str | None = None) -> str:
+    """The key, the value and the expected type, in words."""
+    full_key = str(getattr(exc, "full_key", None) or key or "")
+    if isinstance(exc, (ConfigKeyError, ConfigAttributeError)):
+        return _unknown_key(cfg, full_key)
+    if _section(cfg, full_key) is not None:
+        example = next(iter(_section(cfg, full_key).keys()), "key")  # type: ignore[union-attr]
+        return f"{full_key} is a section, not a single value; set its keys, e.g. {full_key}.{example}=…"
+    expected = _expected_type(cfg, full_key)
+    if expected is None:
+        return f"{full_key} cannot take {value}"
+    return f"{full_key} takes {expected}, not {value}"
 
 
 def load_config(
@@ -94,7 +190,7 @@ def load_config(
     cfg.preset = preset
     if agent is not None:
         cfg = _merge(cfg, _load_named("agents", agent), f"agent {agent!r}")
-    cfg = _merge(cfg, parse_overrides(overrides), "override")
+    cfg = _apply_overrides(cfg, overrides)
     obj = OmegaConf.to_object(cfg)
     assert isinstance(obj, MetaNavConfig)
     return obj

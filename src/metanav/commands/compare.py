@@ -11,7 +11,7 @@ HELP = "compare finished run folders side by side (SR/SPL or LLM-Match/LLM-SPL w
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("runs", nargs="+", metavar="DIR", help="run folders written by metanav eval / ablate / sweep")
-    parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md and plots here")
+    parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md, report.html and plots here")
 
 
 def _labels(dirs: list[Path], summaries: list[dict]) -> list[str]:
@@ -45,5 +45,8 @@ def run(args: argparse.Namespace) -> int:
         (out / "compare.md").write_text(
             f"# Comparison ({benchmarks.pop()})\n\n{table}\n\nRuns:\n{sources}\n\n"
             "![SR/SPL](compare_sr_spl.png)\n\n![calls](compare_calls.png)\n", encoding="utf-8")
-        print(f"\nwritten: {out / 'compare.md'}")
+        from metanav.viz.html import write_comparison_page
+
+        page = write_comparison_page(out, list(zip(labels, dirs)), None, title=f"Comparison ({summaries[0]['benchmark']})")
+        print(f"\nwritten: {out / 'compare.md'}, {page}")
     return 0

@@ -9,7 +9,14 @@ from metanav.types import CameraIntrinsics
 
 # The embedded simulator's settings reach the run config through the environment layer, the only
 # package that may import ``metanav.sim``.
-__all__ = ["SensorConfig", "SimConfig", "check_sensor"]
+__all__ = ["MOTIONS", "EnvConfig", "SensorConfig", "SimConfig", "check_motion", "check_sensor"]
+
+# How a MOVE action is carried out (docs/conventions.md):
+# shortest-path — the simulator walks ≤ sensor.max_step_m along the TRUE shortest path toward the
+#   agent's waypoint (3D-Mem places its agent along habitat's pathfinder path the same way);
+# agent-path — it follows the polyline the agent planned on its own map (Action.path) and stops at
+#   the first collision with the true geometry.
+MOTIONS = ("shortest-path", "agent-path")
 
 
 @dataclass
@@ -36,6 +43,20 @@ class SensorConfig:
     max_step_m: float = 1.0  # the paper's ≤ 1.0 m of movement per step
     agent_radius_m: float = 0.18
     agent_height_m: float = 1.5
+
+
+@dataclass
+class EnvConfig:
+    """How the environment executes the agent's moves (``env.motion``, one of :data:`MOTIONS`)."""
+
+    motion: str = "shortest-path"
+
+
+def check_motion(motion: str) -> str:
+    """The motion name, or ``ValueError`` listing the choices."""
+    if motion not in MOTIONS:
+        raise ValueError(f"unknown env.motion {motion!r}; choose one of: {', '.join(MOTIONS)}")
+    return motion
 
 
 def check_sensor(sensor: SensorConfig) -> CameraIntrinsics:

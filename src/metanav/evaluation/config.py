@@ -8,6 +8,7 @@ records (``workers``, ``executor``, ``progress``, pictures, bootstrap) are liste
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 # Keys under ``eval`` that never change the episode records (a resumed run may use other values;
 # the bootstrap settings only change how the summary is computed, and it is recomputed on resume).
@@ -23,9 +24,13 @@ class EvalConfig:
     seed: int = 0  # embedded benchmarks: seed of the episode generator; also seeds each episode's RNGs
     workers: int = 1  # parallel episode workers (results do not depend on it)
     executor: str = "local"  # local (process pool, spawn) | ray
-    # Success: geodesic distance from the end position to the nearest goal view point below this.
-    # 1.0 m like 3D-Mem and the paper (§4.1); the official GOAT/OVON code uses 0.25 m (DESIGN §3).
-    success_radius_m: float = 1.0
+    # Success protocol (evaluation/protocols.py, docs/conventions.md): paper = 3D-Mem's and the
+    # paper's (1.0 m to a view point, final position scored whether stopped or not); official = the
+    # benchmarks' own code (0.25 m, only an explicit STOP counts; HM3D-OVON: 500 steps). GOAT records
+    # carry both (one trajectory, same step budget); the headline uses this one.
+    protocol: str = "paper"  # paper | official
+    # Overrides the protocol's success radius (m) for the run's own protocol; None = the protocol's.
+    success_radius_m: Optional[float] = None  # noqa: UP045 (OmegaConf needs Optional)
     # Real benchmark files (GOAT content file / split folder, OVON split file, A-EQA questions).
     # Empty: the embedded benchmark generated from ``seed`` (metanav.envs.embedded.make_embedded_episodes).
     data: str = ""

@@ -7,8 +7,9 @@
    ``eval.data`` names them) — all before any episode runs;
 2. prepares the run folder (a folder holding a different config is an error) and reads back the
    episodes a killed run already finished;
-3. runs the missing ones on ``eval.workers`` workers — in process for one, a spawn-context process
-   pool, or Ray actors — each worker building its own environment and reasoning backend and a
+3. runs the missing ones on ``eval.workers`` workers — in process for one, a fork-server process
+   pool (workers pinned to their share of the cores: ``metanav.evaluation.workers``), or Ray
+   actors — each worker building its own environment and reasoning backend and a
    fresh agent per episode, seeded from ``(eval.seed, episode index)`` so results do not depend on
    which worker ran what;
 4. appends each episode's records as it finishes, then writes ``summary.json``, ``report.md`` and
@@ -17,7 +18,6 @@
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import random
 import sys
@@ -30,6 +30,9 @@ import numpy as np
 
 from metanav.config import ConfigError, MetaNavConfig
 from metanav.evaluation import rundir
+from metanav.evaluation import workers as worker_setup
+from metanav.envs.config import check_motion
+from metanav.evaluation.protocols import check_protocol
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.runner import JudgeFn, episode_key, goal_points, run_episode
 from metanav.types import Episode
@@ -57,8 +60,13 @@ def check_eval_settings(config: MetaNavConfig) -> None:
         raise ConfigError(f"eval.episodes must be at least 1, got {e.episodes}")
     if e.workers < 1:
         raise ConfigError(f"eval.workers must be at least 1, got {e.workers}")
-    if not e.success_radius_m > 0:
-        raise ConfigError(f"eval.success_radius_m must be positive, got {e.success_radius_m}")
+    if e.success_radius_m is not None and not e.success_radius_m > 0:
+        raise ConfigError(f"eval.success_radius_m must be positive (or null: the protocol's), got {e.success_radius_m}")
+    try:
+        check_protocol(str(e.protocol))
+        check_motion(str(config.env.motion))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
     from metanav.viz.video import video_limit
 
     try:
@@ -253,9 +261,12 @@ class EpisodeWorker:
 _WORKER: EpisodeWorker | None = None
 
 
-def _init_pool_worker(config: MetaNavConfig, out_dir: str, factory: Factory) -> None:
+def _init_pool_worker(config: MetaNavConfig, out_dir: str, factory: Factory, threads: int | None = None) -> None:
     global _WORKER
+    worker_setup.pin_worker(threads)  # its share of the cores, before any library sizes its pools
     _WORKER = EpisodeWorker(config, out_dir, factory)
+    worker_setup.warm_up(_WORKER.backend)
+    worker_setup.mark_ready()
 
 
 def _run_in_pool_worker(index: int, episode: Episode) -> list[dict[str, Any]]:
@@ -273,9 +284,14 @@ def _run_inline(config: MetaNavConfig, out_dir: str, factory: Factory, pending: 
 
 
 def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
-    ctx = multiprocessing.get_context("spawn")
     workers = min(int(config.eval.workers), len(pending))
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_pool_worker, initargs=(config, out_dir, factory)) as pool:
+    threads = worker_setup.threads_per_worker(workers)
+    preload = worker_setup.preload_modules(env_kind(config), str(config.reasoning.backend))
+    ctx = worker_setup.worker_context(preload, threads)
+    init = (config, out_dir, factory, threads)
+    with worker_setup.thread_environment(threads), ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_init_pool_worker, initargs=init
+    ) as pool:
         futures = {pool.submit(_run_in_pool_worker, i, ep) for i, ep in pending}
         try:
             while futures:
@@ -303,7 +319,8 @@ def _run_ray(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Seq
             include_dashboard=False,
             num_cpus=workers,
             log_to_driver=False,
-            runtime_env={"env_vars": {"PYTHONPATH": path}},
+            # one CPU per actor: its libraries get one thread each (set before the actor imports them)
+            runtime_env={"env_vars": {"PYTHONPATH": path, **dict.fromkeys(worker_setup.THREAD_VARIABLES, "1")}},
         )
     try:
         actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)

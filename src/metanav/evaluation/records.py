@@ -65,6 +65,9 @@ class SubtaskRecord:
     decisions: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0  # wall time of the subtask, model calls included
     model_ms: float = 0.0  # time spent waiting for model calls (sum of model latencies)
+    # Success / SPL of this trajectory under each protocol it can be scored by (evaluation.protocols):
+    # {"paper": {"success": bool, "spl": float}, "official": {...}}; success / spl above = the run's own.
+    protocols: dict[str, dict[str, Any]] = field(default_factory=dict)
     code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.version)
 
     def to_dict(self) -> dict[str, Any]:

@@ -107,6 +107,18 @@ def _version_warning(s: dict[str, Any]) -> list[str]:
     ]
 
 
+def conventions_line(s: dict[str, Any]) -> str:
+    """Protocol, motion and seed split of a run, with SR / SPL under every protocol it was scored by
+    (docs/conventions.md)."""
+    parts = []
+    for name, block in (s.get("by_protocol") or {}).items():
+        rule = f"< {block['success_radius_m']:g} m" + (", STOP required" if block["requires_stop"] else "")
+        parts.append(f"{name} ({rule}): SR {with_ci(block['success_rate'])}, SPL {with_ci(block['spl'])}")
+    scored = "; ".join(parts) if parts else "–"
+    return (f"**Protocol `{s.get('protocol', 'paper')}` · motion `{s.get('motion', 'shortest-path')}` · "
+            f"split `{s.get('split', 'development')}`** — {scored}")
+
+
 def plural(n: int, word: str, many: str | None = None) -> str:
     """``1 episode``, ``2 episodes`` (``many`` for irregular plurals)."""
     return f"{n} {word if n == 1 else (many or word + 's')}"
@@ -197,6 +209,8 @@ def render_report(
         f"`{s['reasoning']}` · perception `{s['perception']}` · success radius "
         f"{s['settings']['success_radius_m']} m · ≤ {s['settings']['max_steps']} steps per subtask · "
         f"data: {s['settings']['data']} · seed {s['settings']['seed']}",
+        "",
+        conventions_line(s),
         "",
         *_version_warning(s),
         "## Headline",

@@ -3,9 +3,12 @@
 ``run_episode`` is the whole contract between the harness and the two sides: it calls
 ``env.load_episode``, then for each subtask ``env.instruction(i)``, ``agent.reset(instruction,
 new_episode=(i == 0))``, ``env.observe(first=...)`` and alternates ``agent.act`` / ``env.execute`` for
-at most ``config.agent.max_steps`` decisions or until the agent stops (STOP / ANSWER). GOAT subtasks
-chain: the map and memory carry over and each subtask starts where the previous one ended. The
-positions the metrics use come from the environment (``env.pose``), never from the agent.
+at most the protocol's step budget (``agent.max_steps``; HM3D-OVON's official protocol: 500) decisions or
+until the agent stops (STOP / ANSWER). GOAT subtasks chain: the map and memory carry over and each
+subtask starts where the previous one ended. The positions the metrics use come from the environment
+(``env.pose``), never from the agent, and the path length is the length the environment reports it
+walked (``StepResult.distance_moved``: the polyline of each step, not the chord between step ends).
+Each record is scored under every protocol its trajectory allows (:func:`protocols.scored_protocols`).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 
 from metanav.agent.base import AgentReport, NavigationAgent
 from metanav.envs.base import Environment
-from metanav.evaluation import metrics
+from metanav.evaluation import metrics, protocols
 from metanav.evaluation.records import SubtaskRecord, compact_decisions
 from metanav.types import ActionKind, Episode, GoalType, Observation, Subtask
 
@@ -79,17 +82,14 @@ def _geodesic(env: Environment, start: np.ndarray, points: list[np.ndarray]) -> 
 
 
 def _nav_outcome(
-    env: Environment, start: np.ndarray, end: np.ndarray, points: list[np.ndarray], travelled: float,
-    radius: float,
-) -> tuple[bool | None, float | None, float | None, float | None]:
-    """(success, spl, distance to goal at the end, d0)."""
-    d0 = _geodesic(env, start, points)
-    d_end = _geodesic(env, end, points)
+    d0: float | None, d_end: float | None, travelled: float, stopped: bool, protocol: protocols.Protocol
+) -> dict[str, Any]:
+    """``{"success", "spl"}`` of one subtask under one protocol (None without goal positions)."""
     if d0 is None or d_end is None:
-        return None, None, d_end, d0
-    success = metrics.is_success(d_end, radius)
+        return {"success": None, "spl": None}
+    success = protocol.success(d_end, stopped)
     spl = metrics.spl(success, d0, travelled) if math.isfinite(d0) else 0.0
-    return success, spl, d_end, d0
+    return {"success": bool(success), "spl": float(spl)}
 
 
 def run_episode(
@@ -109,9 +109,9 @@ def run_episode(
     """
     if not episode.subtasks:
         raise ValueError(f"episode {episode.episode_id!r} of {episode.scene_id!r} has no subtasks")
-    max_steps = int(config.agent.max_steps)
-    if max_steps <= 0:
-        raise ValueError(f"agent.max_steps must be positive, got {max_steps}")
+    if int(config.agent.max_steps) <= 0:
+        raise ValueError(f"agent.max_steps must be positive, got {config.agent.max_steps}")
+    max_steps = protocols.run_protocol(config).step_budget(int(config.agent.max_steps))
     env.load_episode(episode)
     records: list[SubtaskRecord] = []
     for i, subtask in enumerate(episode.subtasks):
@@ -141,6 +141,7 @@ def _run_subtask(
     reflection_points: list[list[float]] = []
     observations = env.observe(first=(i == 0))
     decisions = 0
+    walked = 0.0  # metres, as the environment reports each step's path
     stopped = False
     answer: str | None = None
     n_reflections = 0
@@ -161,17 +162,20 @@ def _run_subtask(
             answer = action.answer
             break
         result = env.execute(action)
+        walked += float(result.distance_moved)
         trajectory.append(np.asarray(result.pose.position, dtype=np.float64).copy())
         observations = result.observations or env.observe(first=False)
     report = agent.report()
     if answer is None:
         answer = report.answer
     end = env.pose.position.copy()
-    travelled = metrics.path_length(trajectory)
+    travelled = walked
     ecfg = config.eval
-    success, spl, d_end, d0 = _nav_outcome(
-        env, start, end, goal_points(subtask), travelled, float(ecfg.success_radius_m)
-    )
+    points = goal_points(subtask)
+    d0, d_end = _geodesic(env, start, points), _geodesic(env, end, points)
+    scored = {p.name: _nav_outcome(d0, d_end, travelled, stopped, p) for p in protocols.scored_protocols(config)}
+    own = scored[protocols.run_protocol(config).name]
+    success, spl = own["success"], own["spl"]
     record = SubtaskRecord(
         episode_key=episode_key(episode),
         episode_index=episode_index,
@@ -203,6 +207,7 @@ def _run_subtask(
         reflections=[r.to_dict() for r in report.reflections],
         decisions=compact_decisions(report.decisions),
         model_ms=_model_ms(report),
+        protocols=scored,
     )
     if subtask.goal_type == GoalType.QUESTION:
         _score_answer(record, subtask, episode, answer, judge)

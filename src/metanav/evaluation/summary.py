@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from metanav.evaluation import metrics
+from metanav.evaluation import metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.runner import MODEL_COMPONENTS
 
@@ -52,6 +52,71 @@ def _nav_block(episodes: dict[str, list[SubtaskRecord]], config: Any, keep=lambd
     sr = _headline(_groups(episodes, lambda r: None if r.success is None else float(r.success), keep), config)
     spl = _headline(_groups(episodes, lambda r: r.spl, keep), config)
     return {"success_rate": sr, "spl": spl}
+
+
+def _protocol_value(record: SubtaskRecord, protocol: str, key: str, own: str) -> float | None:
+    """``success`` (as 0/1) or ``spl`` of a record under ``protocol``; records written before
+    protocols were recorded carry only the run's own."""
+    scored = record.protocols.get(protocol)
+    if scored is None:
+        value = (record.success if key == "success" else record.spl) if protocol == own else None
+    else:
+        value = scored.get(key)
+    return None if value is None else float(value)
+
+
+def _by_protocol(episodes: dict[str, list[SubtaskRecord]], config: Any) -> dict[str, Any]:
+    """SR / SPL of the same trajectories under every protocol they were scored by, overall and per
+    goal type (``{"paper": {...}, "official": {...}}``, the run's own first)."""
+    own = protocols.run_protocol(config)
+    out: dict[str, Any] = {}
+    agent_steps = int(config.agent.max_steps)
+    for p in protocols.scored_protocols(config):
+        def sr(r: SubtaskRecord, name: str = p.name) -> float | None:
+            return _protocol_value(r, name, "success", own.name)
+
+        def spl(r: SubtaskRecord, name: str = p.name) -> float | None:
+            return _protocol_value(r, name, "spl", own.name)
+
+        types = sorted({r.goal_type for recs in episodes.values() for r in recs}, key=_goal_type_rank)
+        out[p.name] = {
+            "success_rate": _headline(_groups(episodes, sr), config),
+            "spl": _headline(_groups(episodes, spl), config),
+            "success_radius_m": p.success_radius_m,
+            "requires_stop": p.requires_stop,
+            "max_steps": p.step_budget(agent_steps),
+            "per_goal_type": {
+                t: {
+                    "success_rate": metrics.mean_or_none([sr(r) for recs in episodes.values() for r in recs if r.goal_type == t]),
+                    "spl": metrics.mean_or_none([spl(r) for recs in episodes.values() for r in recs if r.goal_type == t]),
+                }
+                for t in types
+            },
+        }
+    return out
+
+
+def _goal_type_rank(goal_type: str) -> tuple[int, str]:
+    return (GOAL_TYPE_ORDER.index(goal_type) if goal_type in GOAL_TYPE_ORDER else len(GOAL_TYPE_ORDER), goal_type)
+
+
+def run_settings(config: Any) -> dict[str, Any]:
+    """What makes two runs comparable (``metanav compare`` checks these): benchmark, data, seed and
+    its split, protocol, motion, step budget and sensor."""
+    own = protocols.run_protocol(config)
+    s = config.sensor
+    return {
+        "seed": int(config.eval.seed),
+        "split": seeds.split_of(config),
+        "protocol": own.name,
+        "motion": str(config.env.motion),
+        "success_radius_m": float(own.success_radius_m),
+        "requires_stop": bool(own.requires_stop),
+        "max_steps": own.step_budget(int(config.agent.max_steps)),
+        "data": str(config.eval.data) or "embedded",
+        "sensor": f"{int(s.width)}x{int(s.height)} hfov {float(s.hfov_deg):g}, {int(s.views_per_step)} views, "
+                  f"≤ {float(s.max_step_m):g} m/step",
+    }
 
 
 def _calls_per_episode(episodes: dict[str, list[SubtaskRecord]]) -> dict[str, float]:
@@ -148,11 +213,10 @@ def summarize(records: list[SubtaskRecord], config: Any, label: str) -> dict[str
         "failures": int(sum(len(r.failures) for r in records)),
         "timing": _timing(episodes, records),
         "code_versions": sorted({r.code_version for r in records if r.code_version}),
-        "settings": {
-            "seed": int(config.eval.seed),
-            "success_radius_m": float(config.eval.success_radius_m),
-            "max_steps": int(config.agent.max_steps),
-            "data": str(config.eval.data) or "embedded",
-        },
+        "protocol": protocols.run_protocol(config).name,
+        "motion": str(config.env.motion),
+        "split": seeds.split_of(config),
+        "by_protocol": _by_protocol(episodes, config),
+        "settings": run_settings(config),
     }
     return summary
