@@ -205,6 +205,7 @@ def render_report(
     out = [
         f"# {s['benchmark'].upper()} — {s['agent']}",
         "",
+        *([f"> **{s['fallback_warning']}**", ""] if s.get("fallback_warning") else []),
         f"{counted} · preset `{s['preset']}` · reasoning "
         f"`{s['reasoning']}` · perception `{s['perception']}` · success radius "
         f"{s['settings']['success_radius_m']} m · ≤ {s['settings']['max_steps']} steps per subtask · "
@@ -306,7 +307,9 @@ def comparison_table(rows: Sequence[tuple[str, dict[str, Any]]], first_header: s
     head += ["LLM-Match", "LLM-SPL"] if is_eqa else ["SR (%)", "SPL (%)"]
     head += [f"SR {g}" for g in goal_types] if len(goal_types) > 1 else []
     head += ["calls/ep", "revisit %", "redundancy", "episodes"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = [f"{name}: {s['fallback_warning']}" for name, s in rows if s.get("fallback_warning")]
+    lines += [""] if lines else []
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for name, s in rows:
         h = s["headline"]
         cells = [name]

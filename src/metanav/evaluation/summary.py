@@ -17,6 +17,7 @@ import numpy as np
 from metanav.evaluation import metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.runner import MODEL_COMPONENTS
+from metanav.reasoning.health import fallback_warning
 
 # Paper Table 6 rows; always present in ``latency_ms`` (None when a run reported no such timing).
 LATENCY_KEYS = ("projection", "fusion", "scoring", "vlm", "reflection")
@@ -210,6 +211,9 @@ def summarize(records: list[SubtaskRecord], config: Any, label: str) -> dict[str
         "wandering": _wandering(records),
         "repaired_answers": int(sum(r.repaired_answers for r in records)),
         "fallback_answers": int(sum(r.fallback_answers for r in records)),
+        "fallback_warning": fallback_warning(sum(sum(r.calls.values()) for r in records),
+                                             int(sum(r.fallback_answers for r in records)),
+                                             float(config.reasoning.fallback_warn_share)),
         "failures": int(sum(len(r.failures) for r in records)),
         "timing": _timing(episodes, records),
         "code_versions": sorted({r.code_version for r in records if r.code_version}),
