@@ -182,7 +182,8 @@ def test_a_moved_object_keeps_its_pattern(small_world):
                 out = _shade_surfaces(
                     (point + [0.0, 1.0, 0.0]).astype(np.float32), np.float32([[0, -1, 0]]), np.ones(1, np.float32),
                     np.float32([[0, 1, 0]]), np.zeros(1, np.int64), np.ones(1, bool), np.ones(1, np.float32),
-                    np.full(1, s, np.int32), st.pattern, st.rgb_a, st.rgb_b, st.period, st.param, st.seed, frame,
+                    np.full(1, s, np.int32), np.float32([[180, 150, 120]]), st.pattern, st.tint, st.period,
+                    st.param, st.seed, frame,
                     _LIGHT.astype(np.float32),
                 )
                 seen.append(out[0].astype(int))

@@ -2,7 +2,9 @@
 
 Every triangle of the scene mesh points at one *surface*: a pattern (wood grain, floor planks, tiles,
 stripes, fabric weave, dots, speckle, marble veins, brushed metal, plain paint), two colours, a period
-in metres, a pattern parameter, a seed and a frame (origin and yaw). The colour of a ray hit is a
+in metres, a pattern parameter, a seed and a frame (origin and yaw). The renderer takes colour a from
+the triangle itself (``SceneMesh.color``, so object states that recolour a part keep working) and
+colour b as the surface's per-channel ``tint`` of it (b / a). The colour of a ray hit is a
 function of the hit point expressed in that frame — solid texturing, no UV maps — so an object
 looks the same from every view and wherever it stands, while two instances of one category differ
 (their seeds pick other patterns, periods, contrast colours and grain directions). Floors and walls
@@ -63,6 +65,7 @@ class SurfaceTable:
     pattern: np.ndarray  # (S,) int32
     rgb_a: np.ndarray  # (S, 3) float32
     rgb_b: np.ndarray  # (S, 3) float32
+    tint: np.ndarray  # (S, 3) float32: rgb_b / rgb_a per channel (what the renderer multiplies by)
     period: np.ndarray  # (S,) float32, metres
     param: np.ndarray  # (S,) float32
     seed: np.ndarray  # (S,) int64
@@ -76,6 +79,7 @@ class SurfaceTable:
             np.array([s.pattern for s in surfaces], dtype=np.int32),
             np.array([s.rgb_a for s in surfaces], dtype=np.float32),
             np.array([s.rgb_b for s in surfaces], dtype=np.float32),
+            np.array([np.asarray(s.rgb_b) / np.maximum(np.asarray(s.rgb_a), 8.0) for s in surfaces], dtype=np.float32),
             np.array([max(s.period_m, 1e-3) for s in surfaces], dtype=np.float32),
             np.array([s.param for s in surfaces], dtype=np.float32),
             np.array([s.seed for s in surfaces], dtype=np.int64),
@@ -84,7 +88,8 @@ class SurfaceTable:
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in (self.pattern, self.rgb_a, self.rgb_b, self.period, self.param, self.seed, self.frame))
+        arrays = (self.pattern, self.rgb_a, self.rgb_b, self.tint, self.period, self.param, self.seed, self.frame)
+        return sum(a.nbytes for a in arrays)
 
 
 # --------------------------------------------------------------------------------------------------

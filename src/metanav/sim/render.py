@@ -113,7 +113,7 @@ class Renderer:
         st = self.mesh.surfaces
         out = _shade_surfaces(
             np.asarray(eye, dtype=np.float32), dirs.reshape(-1, 3), norms.reshape(-1), normals.reshape(-1, 3),
-            prim.reshape(-1), valid.reshape(-1), t.reshape(-1), self.mesh.surface, st.pattern, st.rgb_a, st.rgb_b,
+            prim.reshape(-1), valid.reshape(-1), t.reshape(-1), self.mesh.surface, self._tri_rgb, st.pattern, st.tint,
             st.period, st.param, st.seed, st.frame, _LIGHT.astype(np.float32),
         )
         return out.reshape(h, w, 3)
@@ -167,16 +167,18 @@ class Renderer:
 
 
 @njit
-def _shade_surfaces(eye, dirs, norms, normals, prim, valid, t, tri_surface, pattern, rgb_a, rgb_b, period, param,
+def _shade_surfaces(eye, dirs, norms, normals, prim, valid, t, tri_surface, tri_rgb, pattern, tint, period, param,
                     seed, frame, light_dir):  # pragma: no cover - numba
-    """Per pixel: hit point → surface frame → pattern colour → × light (see :meth:`Renderer._shade`).
+    """Per pixel: hit point → surface frame → pattern mix of the triangle's colour and its tint →
+    × light (see :meth:`Renderer._shade`).
     Serial on purpose (parallel numba kernels stall on the two shared cores, see mapping/tsdf.py)."""
     n = t.shape[0]
     out = np.zeros((n, 3), dtype=np.uint8)
     for i in range(n):
         if not valid[i]:
             continue
-        s = tri_surface[prim[i]]
+        tri = prim[i]
+        s = tri_surface[tri]
         ti = t[i]
         dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
         nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
@@ -192,6 +194,6 @@ def _shade_surfaces(eye, dirs, norms, normals, prim, valid, t, tri_surface, patt
         sun = abs(nx * light_dir[0] + ny * light_dir[1] + nz * light_dir[2])
         light = g * (0.3 + 0.45 * head + 0.25 * sun) / (1.0 + 0.02 * ti * norms[i])
         for k in range(3):
-            v = (rgb_a[s, k] + f * (rgb_b[s, k] - rgb_a[s, k])) * light
+            v = tri_rgb[tri, k] * (1.0 + f * (tint[s, k] - 1.0)) * light
             out[i, k] = 255 if v >= 255.0 else (0 if v <= 0.0 else int(v))
     return out
