@@ -15,14 +15,12 @@
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
   embeddings; for descriptions and image goals also colour and neighbours).
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
-* **EQA answers** — from the semantic map: counting, existence, colour, location, "what is near X".
-* **Judge** — deterministic LLM-Match: normalized exact match, yes/no and number agreement, token F1
-  and embedding similarity → a mark 1..5.
+* **EQA answers** — :mod:`metanav.reasoning.offline_answer` (from the map and the views it is given).
+* **Judge** — :mod:`metanav.reasoning.offline_judge` (deterministic LLM-Match from the three strings).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 import re
@@ -301,6 +299,11 @@ class OfflineBackend:
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
+        from metanav.reasoning.offline_answer import OfflineAnswerer  # it reuses this module's text helpers
+        from metanav.reasoning.offline_judge import OfflineJudge
+
+        self._answerer = OfflineAnswerer(self.embedder)
+        self._judge = OfflineJudge(self.embedder)
 
     def __repr__(self) -> str:
         return "OfflineBackend(model='all-MiniLM-L6-v2', rules)"
@@ -483,142 +486,9 @@ class OfflineBackend:
 
         return self._timed("answer", make)
 
-    def _subject(self, question: str, objects: list[MapObject]) -> tuple[str | None, list[MapObject]]:
-        """The category the question is about (named in it, or the closest by embedding) and its objects."""
-        cats = sorted({o.category for o in objects})
-        named = [(pos, -len(cat), cat) for cat in cats if (pos := _mentions(question, cat)) >= 0]
-        if named:
-            cat = min(named)[2]
-            return cat, [o for o in objects if o.category == cat]
-        if not cats:
-            return None, []
-        nouns = [w for w in _words(question) if w not in _STOP and len(w) > 2]
-        phrases = nouns + [f"{a} {b}" for a, b in itertools.pairwise(nouns)]
-        if not phrases:
-            return None, []
-        e_cat = self.embedder.embed(cats)
-        e_ph = self.embedder.embed(phrases)
-        sims = e_ph @ e_cat.T
-        i, j = np.unravel_index(int(np.argmax(sims)), sims.shape)
-        if float(sims[i, j]) < SUBJECT_MIN_SIM:
-            return None, []
-        cat = cats[int(j)]
-        return cat, [o for o in objects if o.category == cat]
-
-    def room_scores(self, obj: MapObject, objects: list[MapObject]) -> dict[str, float]:
-        """How well each common room type fits the object and its neighbours (within 3 m).
-
-        The robot's map has no room labels, so the room is inferred like a person would: a bed and a
-        nightstand make a bedroom (see :meth:`_room_fit`)."""
-        near = [obj] + neighbours(obj, objects, ROOM_RADIUS_M)
-        return self._room_fit([o.category for o in near])
-
-    def _room_fit(self, cats: list[str]) -> dict[str, float]:
-        """Room-type scores for categories seen together: per room the best category↔room similarity
-        (measured on SIM houses with every object mapped: 63% right; a weighted mean gave 60%). A room
-        word inside a category name ("KITCHEN sink"; "BATHtub" does not count) adds a strong cue, most
-        for the object itself (the first category)."""
-        sims = self.embedder.embed(cats) @ self.embedder.embed(list(ROOM_TYPES)).T
-        best = sims.max(axis=0)  # the most telling object decides (a toilet makes a bathroom)
-        fit = {room: float(v) for room, v in zip(ROOM_TYPES, best)}
-        for room in ROOM_TYPES:
-            key = [t for t in room.split() if t != "room"]
-            for k, cat in enumerate(cats):
-                if key and all(t in _words(cat) for t in key):
-                    fit[room] += ROOM_NAME_BONUS if k == 0 else ROOM_NAME_BONUS / 3.0
-        return fit
-
-    def _in_room(self, subject: list[MapObject], objects: list[MapObject], room: str) -> list[MapObject]:
-        """The instances of ``subject`` in the asked room: the group (instances ≤ 3 m apart) that fits
-        the room best."""
-        groups: list[list[MapObject]] = []
-        for o in sorted(subject, key=lambda o: o.object_id):
-            hit = [g for g in groups if any(np.linalg.norm((o.centroid - m.centroid)[[0, 2]]) <= ROOM_RADIUS_M for m in g)]
-            merged = [o] + [m for g in hit for m in g]
-            groups = [g for g in groups if g not in hit] + [merged]
-        fit = [np.mean([self.room_scores(m, objects)[room] for m in g]) for g in groups]
-        return groups[int(np.argmax(fit))] if groups else []
-
     def answer_text(self, request: AnswerRequest) -> tuple[str | None, str]:
-        """(answer or None, how it was derived) from the semantic map."""
-        q = request.instruction.text.strip()
-        ql = q.lower()
-        objs = request.objects
-        cat, subject = self._subject(q, objs)
-        room = next((r for r in ROOM_TYPES if _mentions(ql, r) >= 0), None)
-        extreme = re.search(r"\b(largest|biggest|smallest|tallest)\b", ql)
-        if extreme and (cat is None or re.search(r"\b(furniture|object|thing|item)\b", ql)):
-            return self._extreme_object(objs, room, extreme.group(1))
-        yes_no = re.match(r"^\s*(is|are|does|do|can|has|have)\b", ql) is not None
-        if room is not None and subject and not re.search(r"\b(which|what) room\b", ql):
-            subject = self._in_room(subject, objs, room)
-        if re.match(r"^\s*how many\b", ql):
-            return str(len(subject)), f"counted {len(subject)} x {cat}" + (f" in the {room}" if room else "")
-        if yes_no and re.search(r"\b(there|any)\b", ql):
-            return ("Yes" if subject else "No"), f"existence of {cat or 'the named object'}: {len(subject)} mapped"
-        if not subject:
-            if yes_no:
-                return "No", "the question's object is not in the map"
-            if re.search(r"\b(which|what) room\b", ql):
-                # not seen: answer from the name alone, as a person would ("kitchen island" → kitchen)
-                focus = " ".join(w for w in question_focus(q).split() if w not in COLOR_WORDS and w != "room")
-                if focus:
-                    fit = self._room_fit([focus])
-                    return max(fit, key=lambda r: fit[r]), f"'{focus}' is not in the map: room guessed from its name"
-            return None, "nothing in the map matches the question"
-        main = self._main_instance(ql, subject)
-        return self._describe_answer(ql, cat, main, objs, yes_no)
-
-    def _extreme_object(self, objects: list[MapObject], room: str | None, word: str) -> tuple[str | None, str]:
-        """"The largest piece of furniture in the bedroom": the biggest (footprint × height) of the
-        objects for which the asked room is among the three likeliest inferred rooms."""
-        pool = objects
-        if room is not None:
-            # rooms are inferred (≈ 60% right), so keep objects for which the room is among the 3 likeliest
-            pool = [o for o in objects if room in sorted((f := self.room_scores(o, objects)), key=lambda r: -f[r])[:3]]
-        if not pool:
-            return None, f"no mapped object is inferred to be in the {room}"
-        sizes = [float(np.prod(np.maximum(o.size, 1e-3))) if word != "tallest" else float(o.size[1]) for o in pool]
-        pick = pool[int(np.argmin(sizes) if word == "smallest" else np.argmax(sizes))]
-        return pick.category, f"{word} of {len(pool)} objects" + (f" inferred to be in the {room}" if room else "")
-
-    def _main_instance(self, ql: str, subject: list[MapObject]) -> MapObject:
-        """The instance the question means: one of the colour it names, else the best observed."""
-        named = [w for w in _words(ql) if w in COLOR_WORDS]
-        pool = [o for o in subject if object_color(o) in named] or subject
-        return max(pool, key=lambda o: (o.num_detections, -o.object_id))
-
-    def _describe_answer(self, ql: str, cat: str | None, main: MapObject, objs: list[MapObject], yes_no: bool) -> tuple[str | None, str]:
-        tag = f"{cat} object {main.object_id}"
-        if re.search(r"\bcolou?r\b", ql):
-            color = object_color(main)
-            return (color or None), f"colour of {tag}"
-        if re.search(r"\bmaterial\b|\bmade of\b", ql):
-            mat = next((w for w in _words(main.description) if w in MATERIAL_WORDS), None)
-            return mat, f"material of {tag} from its description" if mat else f"no material known for {tag}"
-        if re.search(r"\b(which|what) room\b", ql):
-            fit = self.room_scores(main, objs)
-            best = max(fit, key=lambda r: fit[r])
-            return best, f"room inferred from the neighbours of {tag}"
-        if re.search(r"\bon top of\b|\bwhat is on\b|\bwhat's on\b", ql):
-            top = _objects_on(main, objs)
-            if top:
-                o = top[0]
-                return f"a {object_color(o)} {o.category}".replace("a  ", "a "), f"object standing on {tag}"
-            return None, f"nothing mapped on {tag}"
-        if re.match(r"^\s*where\b", ql):
-            near = [o.category for o in neighbours(main, objs)]
-            if near:
-                return f"next to the {near[0]}", f"neighbours of {tag}"
-            c = main.centroid
-            return f"at ({c[0]:.1f}, {c[2]:.1f})", f"position of {tag}"
-        if re.search(r"\b(next to|near|beside|above|under|below|behind)\b", ql):
-            near = [o.category for o in neighbours(main, objs, 1.2)]
-            if near:
-                return near[0], f"nearest object to {tag}"
-        if yes_no:
-            return "Yes", f"{cat} is in the map"
-        return cat, f"object the question names: {cat}"
+        """(answer or None, how it was derived): :mod:`metanav.reasoning.offline_answer`."""
+        return self._answerer.answer_text(request)
 
     # ------------------------------------------------------------------------------------- judge
 
@@ -631,63 +501,8 @@ class OfflineBackend:
         return self._timed("judge", make)
 
     def judge_score(self, request: JudgeRequest) -> tuple[int, str]:
-        cand = _normalize(request.candidate_answer or "")
-        if not cand:
-            return 1, "no answer"
-        refs = [r for r in [request.reference_answer, *request.extra_answers] if r and r.strip()]
-        if not refs:
-            return 1, "no reference answer"
-        best, why = 1, ""
-        for ref in refs:
-            s, w = self._judge_one(request.question, _normalize(ref), cand)
-            if s > best or not why:
-                best, why = max(best, s), w
-        return best, why
-
-    def _judge_one(self, question: str, ref: str, cand: str) -> tuple[int, str]:
-        if ref == cand:
-            return 5, "exact match"
-        yes_no = {"yes", "no"}
-        r0, c0 = ref.split()[:1], cand.split()[:1]
-        if r0 and r0[0] in yes_no:
-            if c0 and c0[0] in yes_no:
-                return (5 if r0[0] == c0[0] else 1), "yes/no agreement"
-            return 1, "reference is yes/no, answer is not"
-        rn, cn = _numbers(ref), _numbers(cand)
-        if rn and re.match(r"^\s*how many\b", question.lower()):
-            if not cn:
-                return 1, "count expected"
-            diff = abs(rn[0] - cn[0])
-            return (5 if diff == 0 else 2 if diff == 1 else 1), f"count off by {diff:g}"
-        f1 = _token_f1(ref, cand)
-        # compare content words only: "in the kitchen" vs "in the bedroom" share nothing that matters
-        ref_c = " ".join(w for w in ref.split() if w not in _STOP) or ref
-        cand_c = " ".join(w for w in cand.split() if w not in _STOP) or cand
-        sim = float(self.embedder.similarity(ref_c, [cand_c])[0])
-        value = max(f1, float(np.clip((sim - JUDGE_SIM_FLOOR) / (1.0 - JUDGE_SIM_FLOOR), 0.0, 1.0)))
-        mark = 5 if value >= 0.9 else 4 if value >= 0.7 else 3 if value >= 0.5 else 2 if value >= 0.3 else 1
-        return mark, f"token F1 {f1:.2f}, embedding similarity {sim:.2f}"
-
-
-def _normalize(text: str) -> str:
-    words = [NUMBER_WORDS.get(w, w) for w in _words(text)]
-    return " ".join(str(w) for w in words if w not in ("a", "an", "the"))
-
-
-def _numbers(text: str) -> list[float]:
-    return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?", text)]
-
-
-def _token_f1(ref: str, cand: str) -> float:
-    r = [w for w in ref.split() if w not in _STOP] or ref.split()
-    c = [w for w in cand.split() if w not in _STOP] or cand.split()
-    if not r or not c:
-        return 0.0
-    common = sum(min(r.count(w), c.count(w)) for w in set(r))
-    if common == 0:
-        return 0.0
-    p, rc = common / len(c), common / len(r)
-    return 2 * p * rc / (p + rc)
+        """(mark 1..5, why): :mod:`metanav.reasoning.offline_judge`."""
+        return self._judge.judge_score(request)
 
 
 QUESTION_WORDS = frozenset(
@@ -702,19 +517,6 @@ def question_focus(question: str) -> str:
     similarity to every object would blur the scores."""
     words = [w for w in _words(question) if w not in _STOP and w not in QUESTION_WORDS]
     return " ".join(words) or question
-
-
-def _objects_on(support: MapObject, objects: list[MapObject]) -> list[MapObject]:
-    """Objects whose centre lies over the support's footprint and above its middle (on top of it)."""
-    lo, hi = support.bbox_min, support.bbox_max
-    out = []
-    for o in objects:
-        c = o.centroid
-        over = lo[0] - 0.1 <= c[0] <= hi[0] + 0.1 and lo[2] - 0.1 <= c[2] <= hi[2] + 0.1
-        above = c[1] > (lo[1] + hi[1]) / 2.0 and o.bbox_min[1] >= hi[1] - 0.15
-        if o.object_id != support.object_id and over and above:
-            out.append(o)
-    return sorted(out, key=lambda o: (-o.num_detections, o.object_id))
 
 
 def _try_ids(refl: Reflection | None) -> set[int]:

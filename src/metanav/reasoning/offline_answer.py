@@ -1,0 +1,344 @@
+"""The offline EQA answerer: answers a question from the semantic map and the views it is given.
+
+It sees what the agent hands it in an :class:`~metanav.reasoning.base.AnswerRequest` — the map's
+objects (category, 3D box, mean colour of the detection's pixels, best-view crop, a description made
+from those) and the last views — and nothing of the house. What it can answer:
+
+* **existence, counts, on-top, colour** — from the mapped objects (colour is the detection pixels'
+  mean colour, named);
+* **rooms** ("Where is …", "Is … in the kitchen?", "How many bedrooms …") — the map has no room
+  labels, so rooms are inferred from what stands together (a bed and a nightstand make a bedroom)
+  through MiniLM similarity; that is its weakest kind (≈ 60 % right with every object mapped);
+* **purposes** ("anything to play music?", "where can I make toast?") — a small table of everyday
+  uses (:data:`USES`: common knowledge, the part an LLM would bring) mapped onto the mapped objects;
+* **object states** (open / closed, on / off, full / empty) — from the pixels of the object's best-view
+  crop (:func:`read_state`): a glowing lamp shade or a lit screen, a dark opening where a door was,
+  several saturated colours heaped on top of a container. No state label reaches it: a state is
+  unknown when the object has no crop, and the reader's pixel rules can be fooled (a black fridge's
+  front is nearly as dark as an open one; a blue wall behind a tv looks like a lit screen).
+
+It cannot answer materials (nothing in the pixels says "wood"), or anything about things it never
+mapped: with an empty map it answers from the wording alone, which is what the blind baseline is.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+
+import numpy as np
+
+from metanav.reasoning.base import AnswerRequest
+from metanav.reasoning.offline import (
+    _STOP,
+    COLOR_RGB,
+    COLOR_WORDS,
+    MATERIAL_WORDS,
+    ROOM_NAME_BONUS,
+    ROOM_RADIUS_M,
+    ROOM_TYPES,
+    SUBJECT_MIN_SIM,
+    _mentions,
+    _shaded_distance,
+    _words,
+    neighbours,
+    object_color,
+    question_focus,
+)
+from metanav.types import MapObject
+
+# Everyday uses → the categories that serve them (keyword in the question → categories).
+USES: dict[str, tuple[str, ...]] = {
+    "music": ("piano", "guitar"), "exercise": ("exercise bike",), "bath": ("bathtub",),
+    "iron": ("ironing board",), "wash my clothes": ("washing machine",), "dry my clothes": ("dryer",),
+    "toast": ("toaster",), "boil water": ("kettle",), "fire": ("fireplace",), "print": ("printer",),
+    "espresso": ("coffee machine",), "coffee": ("coffee machine",), "leftovers": ("microwave",),
+    "coat": ("coat rack",), "time": ("clock",), "shoes": ("shoe rack",), "dishes": ("dishwasher",),
+    "appearance": ("mirror",), "computer": ("computer monitor", "laptop"), "movie": ("tv",),
+    "feet up": ("ottoman",),
+}
+# Objects that tell a room type apart, for counting rooms ("How many bedrooms does this house have?").
+ROOM_ANCHORS: dict[str, tuple[str, ...]] = {
+    "bedroom": ("bed",), "bathroom": ("toilet", "bathtub", "shower"), "kitchen": ("stove", "kitchen counter"),
+    "laundry room": ("washing machine", "dryer", "ironing board"), "office": ("desk", "office chair"),
+    "dining room": ("dining table",), "living room": ("sofa",), "closet": ("wardrobe", "shoe rack"),
+}
+ROOM_GROUP_M = 3.5  # anchors farther apart than this are in different rooms
+STATE_PAIRS = (("open", "closed"), ("on", "off"), ("full", "empty"))
+# Pixel rules of read_state (tuned on development houses only; see docs/eqa.md).
+LIT_MIN_SHARE = 0.05  # on: this share of the crop glows (lamp) or shows a lit screen
+OPENING_MAX_VALUE = 0.07  # an opening's pixels are darker than this (HSV value)
+OPENING_MIN_SHARE = 0.12
+CONTENTS_MIN_BINS = 3  # full: at least this many distinct saturated hues (30° bins) ...
+CONTENTS_BIN_SHARE = 0.015  # ... each covering this share of the crop
+
+
+def _hsv(crop: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hue (degrees), saturation and value in [0, 1] of an RGB uint8 crop, flattened."""
+    rgb = np.asarray(crop, dtype=np.float64).reshape(-1, 3) / 255.0
+    mx, mn = rgb.max(axis=1), rgb.min(axis=1)
+    v = mx
+    s = np.where(mx > 0, (mx - mn) / np.maximum(mx, 1e-9), 0.0)
+    d = np.maximum(mx - mn, 1e-9)
+    r, g, b = rgb[:, 0], rgb[:, 1], rgb[:, 2]
+    h = np.where(mx == r, ((g - b) / d) % 6, np.where(mx == g, (b - r) / d + 2, (r - g) / d + 4)) * 60.0
+    return h, s, v
+
+
+def read_state(obj: MapObject, pair: tuple[str, str]) -> tuple[str | None, str]:
+    """(state or None, why) of a mapped object, from its best-view crop's pixels only."""
+    crop = obj.best_view
+    if crop is None or np.asarray(crop).size == 0:
+        return None, f"no view of object {obj.object_id} to read its state from"
+    h, s, v = _hsv(crop)
+    n = max(len(v), 1)
+    if pair == ("on", "off"):
+        if "lamp" in obj.category or "light" in obj.category:
+            lit = (h >= 30) & (h <= 60) & (s > 0.45) & (v > 0.55)  # a glowing warm shade
+        else:
+            lit = (h >= 200) & (h <= 235) & (s > 0.4) & (v > 0.5)  # a lit screen
+        share = float(lit.sum()) / n
+        return ("on" if share >= LIT_MIN_SHARE else "off"), f"lit pixels {share:.2f} of the crop"
+    if pair == ("open", "closed"):
+        share = float((v < OPENING_MAX_VALUE).sum()) / n
+        return ("open" if share >= OPENING_MIN_SHARE else "closed"), f"opening-dark pixels {share:.2f}"
+    bright = (s > 0.5) & (v > 0.45)
+    counts = np.bincount((h[bright] // 30).astype(int) % 12, minlength=12) / n
+    bins = int((counts >= CONTENTS_BIN_SHARE).sum())
+    return ("full" if bins >= CONTENTS_MIN_BINS else "empty"), f"{bins} distinct saturated hues on it"
+
+
+def _asked_state(ql: str) -> tuple[tuple[str, str], str | None] | None:
+    """The state pair the question asks about and the state it names in a yes/no question."""
+    words = _words(ql)
+    for pair in STATE_PAIRS:
+        named = [w for w in words if w in pair]
+        if named and (pair != ("on", "off") or "turned" in words or ql.rstrip("?").endswith((" on", " off"))):
+            either = all(w in words for w in pair) or "or" in words
+            return pair, None if either else named[-1]
+    return None
+
+
+class OfflineAnswerer:
+    """EQA answers from the map (module docstring); ``embedder`` is the backend's MiniLM."""
+
+    def __init__(self, embedder: object) -> None:
+        self.embedder = embedder
+
+    def answer_text(self, request: AnswerRequest) -> tuple[str | None, str]:
+        """(answer or None, how it was derived) from the semantic map and the views."""
+        q = request.instruction.text.strip()
+        ql = q.lower()
+        objs = request.objects
+        yes_no = re.match(r"^\s*(is|are|does|do|can|has|have)\b", ql) is not None
+        room = next((r for r in ROOM_TYPES if _mentions(ql, r) >= 0), None)
+        uses = [cats for key, cats in USES.items() if re.search(rf"\b{re.escape(key)}\b", ql)]
+        if uses and re.search(r"\b(use|can i)\b", ql):
+            return self._purpose_answer(ql, objs, uses[0], yes_no)
+        rooms_q = re.match(r"^\s*how many (\w+(?: \w+)?) does this house have", ql)
+        if rooms_q:
+            return self._count_rooms(rooms_q.group(1), objs)
+        cat, subject = self._subject(q, objs)
+        extreme = re.search(r"\b(largest|biggest|smallest|tallest)\b", ql)
+        if extreme and (cat is None or re.search(r"\b(furniture|object|thing|item)\b", ql)):
+            return self._extreme_object(objs, room, extreme.group(1))
+        state = _asked_state(ql)
+        asks_room = re.search(r"\b(which|what) room\b|^\s*where is\b", ql) is not None
+        in_room_check = yes_no and room is not None and bool(subject) and not re.search(r"\b(there|any)\b", ql) \
+            and state is None and not self._asked_colors(ql, cat)
+        if room is not None and subject and not asks_room and not in_room_check:
+            subject = self._in_room(subject, objs, room)
+            # the best-fitting group only counts when the asked room is among its 3 likeliest rooms
+            fit = self.room_scores(subject[0], objs) if subject else {}
+            if fit and room not in sorted(fit, key=lambda r: -fit[r])[:3]:
+                subject = []
+        if re.match(r"^\s*how many\b", ql):
+            return str(len(subject)), f"counted {len(subject)} x {cat}" + (f" in the {room}" if room else "")
+        if yes_no and re.search(r"\b(there|any)\b", ql):
+            return ("Yes" if subject else "No"), f"existence of {cat or 'the named object'}: {len(subject)} mapped"
+        if not subject:
+            if state is not None:
+                return None, "the question's object is not in the map: its state is unknown"
+            if yes_no:
+                return "No", "the question's object is not in the map"
+            if asks_room:
+                # not seen: answer from the name alone, as a person would ("kitchen island" → kitchen)
+                focus = " ".join(w for w in question_focus(q).split() if w not in COLOR_WORDS and w != "room")
+                if focus:
+                    fit = self._room_fit([focus])
+                    return f"In the {max(fit, key=lambda r: fit[r])}", f"'{focus}' is not in the map: room guessed from its name"
+            return None, "nothing in the map matches the question"
+        main = self._main_instance(ql, subject)
+        if state is not None:
+            pair, named = state
+            found, why = read_state(main, pair)
+            if found is None or named is None:
+                return found, why
+            return ("Yes" if found == named else "No"), why
+        if in_room_check:
+            fit = self.room_scores(main, objs)
+            best = max(fit, key=lambda r: fit[r])
+            return ("Yes" if best == room else "No"), f"{cat} object {main.object_id} is inferred to be in the {best}"
+        return self._describe_answer(ql, cat, main, objs, yes_no)
+
+    def _asked_colors(self, ql: str, cat: str | None) -> list[str]:
+        """Colour words after the object's name ("Is the sofa in the office blue?")."""
+        at = _mentions(ql, cat) if cat else -1
+        words = _words(ql)[at + 1 :] if at >= 0 else []
+        return [w for w in words if w in COLOR_RGB]
+
+    def _purpose_answer(self, ql: str, objects: list[MapObject], cats: tuple[str, ...], yes_no: bool) -> tuple[str | None, str]:
+        found = [o for o in objects if o.category in cats]
+        if yes_no:
+            return ("Yes" if found else "No"), f"{len(found)} mapped object(s) of {', '.join(cats)}"
+        if not found:
+            fit = self._room_fit(list(cats))
+            return f"In the {max(fit, key=lambda r: fit[r])}", f"no {cats[0]} mapped: room guessed from the name"
+        main = max(found, key=lambda o: (o.num_detections, -o.object_id))
+        fit = self.room_scores(main, objects)
+        return f"In the {max(fit, key=lambda r: fit[r])}", f"room inferred around {main.category} object {main.object_id}"
+
+    def _count_rooms(self, asked: str, objects: list[MapObject]) -> tuple[str | None, str]:
+        kind = next((r for r in ROOM_TYPES if _mentions(asked, r) >= 0), None)
+        if kind is None or kind not in ROOM_ANCHORS:
+            return None, f"no way to count {asked!r}"
+        anchors = [o for o in objects if o.category in ROOM_ANCHORS[kind]]
+        groups: list[list[MapObject]] = []
+        for o in sorted(anchors, key=lambda o: o.object_id):
+            hit = [g for g in groups if any(np.linalg.norm((o.centroid - m.centroid)[[0, 2]]) <= ROOM_GROUP_M for m in g)]
+            groups = [g for g in groups if g not in hit] + [[o] + [m for g in hit for m in g]]
+        return str(len(groups)), f"{len(groups)} separate group(s) of {', '.join(ROOM_ANCHORS[kind])}"
+
+    def _subject(self, question: str, objects: list[MapObject]) -> tuple[str | None, list[MapObject]]:
+        """The category the question is about (named in it, or the closest by embedding) and its objects."""
+        cats = sorted({o.category for o in objects})
+        named = [(pos, -len(cat), cat) for cat in cats if (pos := _mentions(question, cat)) >= 0]
+        if named:
+            cat = min(named)[2]
+            return cat, [o for o in objects if o.category == cat]
+        if not cats:
+            return None, []
+        nouns = [w for w in _words(question) if w not in _STOP and len(w) > 2]
+        phrases = nouns + [f"{a} {b}" for a, b in itertools.pairwise(nouns)]
+        if not phrases:
+            return None, []
+        e_cat = self.embedder.embed(cats)
+        e_ph = self.embedder.embed(phrases)
+        sims = e_ph @ e_cat.T
+        i, j = np.unravel_index(int(np.argmax(sims)), sims.shape)
+        if float(sims[i, j]) < SUBJECT_MIN_SIM:
+            return None, []
+        cat = cats[int(j)]
+        return cat, [o for o in objects if o.category == cat]
+
+    def room_scores(self, obj: MapObject, objects: list[MapObject]) -> dict[str, float]:
+        """How well each common room type fits the object and its neighbours (within 3 m).
+
+        The robot's map has no room labels, so the room is inferred like a person would: a bed and a
+        nightstand make a bedroom (see :meth:`_room_fit`)."""
+        near = [obj] + neighbours(obj, objects, ROOM_RADIUS_M)
+        return self._room_fit([o.category for o in near])
+
+    def _room_fit(self, cats: list[str]) -> dict[str, float]:
+        """Room-type scores for categories seen together: per room the best category↔room similarity
+        (measured on SIM houses with every object mapped: 63% right; a weighted mean gave 60%). A room
+        word inside a category name ("KITCHEN sink"; "BATHtub" does not count) adds a strong cue, most
+        for the object itself (the first category)."""
+        sims = self.embedder.embed(cats) @ self.embedder.embed(list(ROOM_TYPES)).T
+        best = sims.max(axis=0)  # the most telling object decides (a toilet makes a bathroom)
+        fit = {room: float(v) for room, v in zip(ROOM_TYPES, best)}
+        for room in ROOM_TYPES:
+            key = [t for t in room.split() if t != "room"]
+            for k, cat in enumerate(cats):
+                if key and all(t in _words(cat) for t in key):
+                    fit[room] += ROOM_NAME_BONUS if k == 0 else ROOM_NAME_BONUS / 3.0
+        return fit
+
+    def _in_room(self, subject: list[MapObject], objects: list[MapObject], room: str) -> list[MapObject]:
+        """The instances of ``subject`` in the asked room: the group (instances ≤ 3 m apart) that fits
+        the room best."""
+        groups: list[list[MapObject]] = []
+        for o in sorted(subject, key=lambda o: o.object_id):
+            hit = [g for g in groups if any(np.linalg.norm((o.centroid - m.centroid)[[0, 2]]) <= ROOM_RADIUS_M for m in g)]
+            merged = [o] + [m for g in hit for m in g]
+            groups = [g for g in groups if g not in hit] + [merged]
+        fit = [np.mean([self.room_scores(m, objects)[room] for m in g]) for g in groups]
+        return groups[int(np.argmax(fit))] if groups else []
+
+    def _extreme_object(self, objects: list[MapObject], room: str | None, word: str) -> tuple[str | None, str]:
+        """"The largest piece of furniture in the bedroom": the biggest (footprint × height) of the
+        objects for which the asked room is among the three likeliest inferred rooms."""
+        pool = objects
+        if room is not None:
+            # rooms are inferred (≈ 60% right), so keep objects for which the room is among the 3 likeliest
+            pool = [o for o in objects if room in sorted((f := self.room_scores(o, objects)), key=lambda r: -f[r])[:3]]
+        if not pool:
+            return None, f"no mapped object is inferred to be in the {room}"
+        sizes = [float(np.prod(np.maximum(o.size, 1e-3))) if word != "tallest" else float(o.size[1]) for o in pool]
+        pick = pool[int(np.argmin(sizes) if word == "smallest" else np.argmax(sizes))]
+        return pick.category, f"{word} of {len(pool)} objects" + (f" inferred to be in the {room}" if room else "")
+
+    def _main_instance(self, ql: str, subject: list[MapObject]) -> MapObject:
+        """The instance the question means: one of the colour it names, else the best observed."""
+        named = [w for w in _words(ql) if w in COLOR_WORDS]
+        pool = [o for o in subject if object_color(o) in named] or subject
+        return max(pool, key=lambda o: (o.num_detections, -o.object_id))
+
+    def _describe_answer(self, ql: str, cat: str | None, main: MapObject, objs: list[MapObject], yes_no: bool) -> tuple[str | None, str]:
+        tag = f"{cat} object {main.object_id}"
+        if re.search(r"\bcolou?r\b", ql):
+            color = object_color(main)
+            return (color or None), f"colour of {tag}"
+        if re.search(r"\bmaterial\b|\bmade of\b", ql):
+            mat = next((w for w in _words(main.description) if w in MATERIAL_WORDS), None)
+            return mat, f"material of {tag} from its description" if mat else f"no material known for {tag}"
+        if re.search(r"\b(which|what) room\b|^\s*where is\b", ql):
+            fit = self.room_scores(main, objs)
+            best = max(fit, key=lambda r: fit[r])
+            return f"In the {best}", f"room inferred from the neighbours of {tag}"
+        if re.search(r"\bon top of\b|\bwhat is on\b|\bwhat's on\b", ql):
+            top = _objects_on(main, objs)
+            if top:
+                o = top[0]
+                return f"a {object_color(o)} {o.category}".replace("a  ", "a "), f"object standing on {tag}"
+            return None, f"nothing mapped on {tag}"
+        if re.match(r"^\s*where\b", ql):
+            near = [o.category for o in neighbours(main, objs)]
+            if near:
+                return f"next to the {near[0]}", f"neighbours of {tag}"
+            c = main.centroid
+            return f"at ({c[0]:.1f}, {c[2]:.1f})", f"position of {tag}"
+        if re.search(r"\b(next to|near|beside|above|under|below|behind)\b", ql):
+            near = [o.category for o in neighbours(main, objs, 1.2)]
+            if near:
+                return near[0], f"nearest object to {tag}"
+        asked = self._asked_colors(ql, cat)
+        if yes_no and asked:
+            nearest = _nearest_colors(main, 2)
+            return ("Yes" if any(("grey" if w == "gray" else w) in nearest for w in asked) else "No"), f"{tag} looks {', '.join(nearest)}"
+        if yes_no:
+            return "Yes", f"{cat} is in the map"
+        return cat, f"object the question names: {cat}"
+
+
+def _nearest_colors(obj: MapObject, k: int) -> list[str]:
+    """The ``k`` colour words nearest the object's mean colour (shading allowed for)."""
+    if tuple(obj.mean_color) == (0, 0, 0):
+        name = object_color(obj)
+        return [name] if name else []
+    rgb = np.asarray(obj.mean_color, dtype=np.float64)
+    names = [n for n in COLOR_RGB if n != "gray"]
+    return sorted(names, key=lambda n: _shaded_distance(rgb, np.asarray(COLOR_RGB[n], dtype=np.float64)))[:k]
+
+
+def _objects_on(support: MapObject, objects: list[MapObject]) -> list[MapObject]:
+    """Objects whose centre lies over the support's footprint and above its middle (on top of it)."""
+    lo, hi = support.bbox_min, support.bbox_max
+    out = []
+    for o in objects:
+        c = o.centroid
+        over = lo[0] - 0.1 <= c[0] <= hi[0] + 0.1 and lo[2] - 0.1 <= c[2] <= hi[2] + 0.1
+        above = c[1] > (lo[1] + hi[1]) / 2.0 and o.bbox_min[1] >= hi[1] - 0.15
+        if o.object_id != support.object_id and over and above:
+            out.append(o)
+    return sorted(out, key=lambda o: (-o.num_detections, o.object_id))
