@@ -1,52 +1,179 @@
-"""``metanav compare DIR1 DIR2 …``: a side-by-side table of finished runs (and a plot)."""
+"""``metanav compare A B …``: finished runs side by side, and each against the first on the same episodes.
+
+Each argument is a run folder (``summary.json`` + ``episodes.jsonl``) or an ablate / sweep folder, whose
+runs (its sub-folders) are all compared. Rows are labelled with the configuration name the run was
+made with. Runs that differ in benchmark, episodes, seed, protocol, motion, sensor or step budget are
+refused (the keys are named); ``--allow-mismatch`` compares them anyway under a loud warning. The
+paired block (:mod:`metanav.evaluation.paired`) is printed as a table, or as JSON with ``--json``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 from pathlib import Path
+from typing import Any
 
 NAME = "compare"
-HELP = "compare finished run folders side by side (SR/SPL or LLM-Match/LLM-SPL with CIs, calls, wandering)"
+HELP = "compare finished runs (or the runs of an ablate / sweep folder): side by side and paired against the first"
+
+# summary key -> how it is read; runs that differ in any of these are not comparable
+CHECKED_SETTINGS = ("seed", "protocol", "motion", "max_steps", "sensor", "data")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("runs", nargs="+", metavar="DIR", help="run folders written by metanav eval / ablate / sweep")
-    parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md, report.html and plots here")
+    parser.add_argument("runs", nargs="+", metavar="DIR",
+                        help="run folders written by metanav eval / ablate / sweep, or an ablate / sweep folder")
+    parser.add_argument("--reference", default=None, metavar="LABEL",
+                        help="configuration the others are paired against (default: the first run)")
+    parser.add_argument("--json", action="store_true", help="print the comparison as JSON (paired Δ with CIs) instead of tables")
+    parser.add_argument("--allow-mismatch", action="store_true",
+                        help="compare runs whose benchmark, episodes, seed, protocol, sensor or step budget differ (warns)")
+    parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md, compare.json and plots here")
 
 
-def _labels(dirs: list[Path], summaries: list[dict]) -> list[str]:
-    names = [s.get("agent") or d.name for d, s in zip(dirs, summaries)]
-    if len(set(names)) < len(names):
-        names = [d.name if d.name else str(d) for d in dirs]
-    if len(set(names)) < len(names):
-        names = [str(d) for d in dirs]
-    return names
+def run_folders(paths: list[str]) -> list[Path]:
+    """Every run folder named: a folder with ``summary.json`` itself, else its sub-folders that have one."""
+    from metanav.evaluation.rundir import SUMMARY_FILE
+
+    out: list[Path] = []
+    for text in paths:
+        path = Path(text)
+        if not path.is_dir():
+            raise ValueError(f"{path} is not a folder (give run folders or an ablate / sweep folder)")
+        if (path / SUMMARY_FILE).is_file():
+            out.append(path)
+            continue
+        subs = sorted(p.parent for p in path.glob(f"*/{SUMMARY_FILE}"))
+        if not subs:
+            raise ValueError(f"{path} holds no finished run ({SUMMARY_FILE} in it or in its sub-folders)")
+        out.extend(subs)
+    if len(out) < 2:
+        raise ValueError(f"compare needs at least two finished runs, got {len(out)} ({', '.join(map(str, out))})")
+    return out
+
+
+def labels_of(dirs: list[Path], summaries: list[dict[str, Any]]) -> list[str]:
+    """The configuration name of each run; a name used twice gets its folder added."""
+    names = [str(s.get("agent") or d.name) for d, s in zip(dirs, summaries)]
+    return [f"{n} ({d})" if names.count(n) > 1 else n for n, d in zip(names, dirs)]
+
+
+def mismatches(labels: list[str], summaries: list[dict[str, Any]], episode_sets: list[frozenset]) -> dict[str, dict[str, Any]]:
+    """``{key: {label: value}}`` for every comparability key on which the runs differ."""
+    values: dict[str, list[Any]] = {"benchmark": [s.get("benchmark") for s in summaries]}
+    for key in CHECKED_SETTINGS:
+        values[key] = [(s.get("settings") or {}).get(key, s.get(key)) for s in summaries]
+    values["episodes"] = [f"{len(e)} subtasks" + ("" if e == episode_sets[0] else " (other episodes)") for e in episode_sets]
+    out = {}
+    for key, vals in values.items():
+        if key == "episodes":
+            if any(e != episode_sets[0] for e in episode_sets):
+                out[key] = dict(zip(labels, vals))
+        elif len({json.dumps(v, sort_keys=True) for v in vals}) > 1:
+            out[key] = dict(zip(labels, vals))
+    return out
+
+
+def build_comparison(paths: list[str], reference: str | None = None, allow_mismatch: bool = False) -> dict[str, Any]:
+    """The comparison as a JSON-ready dict (what ``--json`` prints); raises ``ValueError`` on runs
+    that are not comparable unless ``allow_mismatch``."""
+    from metanav.evaluation.paired import compare_records, load_records
+    from metanav.evaluation.report import load_summary
+
+    dirs = run_folders(paths)
+    summaries = [load_summary(d) for d in dirs]
+    labels = labels_of(dirs, summaries)
+    records = [load_records(d) for d in dirs]
+    episode_sets = [frozenset((r.episode_key, r.subtask_index) for r in recs) for recs in records]
+    ref_index = 0
+    if reference is not None:
+        if reference not in labels:
+            raise ValueError(f"--reference {reference!r} is none of the runs: {', '.join(labels)}")
+        ref_index = labels.index(reference)
+    differing = mismatches(labels, summaries, episode_sets)
+    if differing and not allow_mismatch:
+        detail = "; ".join(f"{k}: " + ", ".join(f"{lab}={v}" for lab, v in vals.items()) for k, vals in differing.items())
+        raise ValueError(
+            f"runs are not comparable, they differ in {', '.join(differing)} ({detail}); "
+            "compare runs made on the same episodes with the same settings, or pass --allow-mismatch"
+        )
+    ref_summary = summaries[ref_index]
+    samples = int(ref_summary.get("bootstrap_samples", 1000))
+    level = float(ref_summary.get("ci_level", 0.95))
+    by_config = {}
+    for i, label in enumerate(labels):
+        if i == ref_index:
+            continue
+        by_config[label] = compare_records(
+            records[ref_index], records[i], reference_label=labels[ref_index], candidate_label=label,
+            samples=samples, level=level, seed=int((ref_summary.get("settings") or {}).get("seed", 0)),
+        )
+    runs = [
+        {
+            "label": label, "dir": str(d), "benchmark": s.get("benchmark"), "episodes": s.get("episodes"),
+            "subtasks": s.get("subtasks"), "split": s.get("split"), "protocol": s.get("protocol"),
+            "motion": s.get("motion"), "settings": s.get("settings"), "headline": s.get("headline"),
+            "by_protocol": s.get("by_protocol"),
+        }
+        for label, d, s in zip(labels, dirs, summaries)
+    ]
+    first = next(iter(by_config.values()), None)
+    return {
+        "reference": labels[ref_index],
+        "runs": runs,
+        "mismatches": differing,
+        "paired": first,
+        "paired_by_configuration": by_config,
+    }
+
+
+def _warn(differing: dict[str, dict[str, Any]]) -> None:
+    for key, vals in differing.items():
+        shown = ", ".join(f"{lab}={v}" for lab, v in vals.items())
+        print(f"WARNING: runs differ in {key} ({shown}): the comparison is not like for like", file=sys.stderr)
 
 
 def run(args: argparse.Namespace) -> int:
+    from metanav.evaluation.paired import paired_markdown
     from metanav.evaluation.report import comparison_table, load_summary
+
+    result = build_comparison(args.runs, args.reference, args.allow_mismatch)
+    _warn(result["mismatches"])
+    if args.json:
+        print(json.dumps(result, indent=2, allow_nan=False))
+    rows = [(r["label"], load_summary(Path(r["dir"]))) for r in result["runs"]]
+    table = comparison_table(rows, first_header="configuration")
+    paired = paired_markdown(list(result["paired_by_configuration"].values()))
+    first = rows[0][1]
+    conventions = (f"Protocol `{first.get('protocol', 'paper')}`, motion `{first.get('motion', 'shortest-path')}`, "
+                   f"split `{first.get('split', 'development')}`.")
+    if not args.json:
+        print(table)
+        print()
+        print(paired)
+        print(conventions)
+    if args.out:
+        _write_out(Path(args.out), result, rows, table, paired, conventions)
+    return 0
+
+
+def _write_out(out: Path, result: dict[str, Any], rows: list, table: str, paired: str, conventions: str) -> None:
     from metanav.viz.plots import plot_calls, plot_configurations
 
-    dirs = [Path(d) for d in args.runs]
-    summaries = [load_summary(d) for d in dirs]
-    benchmarks = {s["benchmark"] for s in summaries}
-    if len(benchmarks) > 1:
-        raise ValueError(f"runs are on different benchmarks ({', '.join(sorted(benchmarks))}); compare one benchmark at a time")
-    labels = _labels(dirs, summaries)
-    table = comparison_table(list(zip(labels, summaries)), first_header="run")
-    print(table)
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        by_name = dict(zip(labels, summaries))
-        plot_configurations(by_name, out / "compare_sr_spl.png", title="comparison (95% CI)")
-        plot_calls(by_name, out / "compare_calls.png")
-        sources = "\n".join(f"- {n}: `{d}`" for n, d in zip(labels, dirs))
-        (out / "compare.md").write_text(
-            f"# Comparison ({benchmarks.pop()})\n\n{table}\n\nRuns:\n{sources}\n\n"
-            "![SR/SPL](compare_sr_spl.png)\n\n![calls](compare_calls.png)\n", encoding="utf-8")
-        from metanav.viz.html import write_comparison_page
-
-        page = write_comparison_page(out, list(zip(labels, dirs)), None, title=f"Comparison ({summaries[0]['benchmark']})")
-        print(f"\nwritten: {out / 'compare.md'}, {page}")
-    return 0
+    out.mkdir(parents=True, exist_ok=True)
+    by_name = dict(rows)
+    plot_configurations(by_name, out / "compare_sr_spl.png", title="comparison (95% CI)")
+    plot_calls(by_name, out / "compare_calls.png")
+    sources = "\n".join(f"- {r['label']}: `{r['dir']}`" for r in result["runs"])
+    warning = "".join(
+        f"\n> **Warning:** the runs differ in {k}: " + ", ".join(f"{lab}={v}" for lab, v in vals.items()) + "\n"
+        for k, vals in result["mismatches"].items()
+    )
+    bench = rows[0][1].get("benchmark", "")
+    (out / "compare.md").write_text(
+        f"# Comparison ({bench})\n{warning}\n{table}\n\n{paired}\n{conventions}\n\nRuns:\n{sources}\n\n"
+        "![SR/SPL](compare_sr_spl.png)\n\n![calls](compare_calls.png)\n", encoding="utf-8")
+    (out / "compare.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    print(f"written: {out / 'compare.md'}, {out / 'compare.json'}", file=sys.stderr)
