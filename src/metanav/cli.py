@@ -1,23 +1,78 @@
 """The ``metanav`` command line: a thin dispatcher over ``metanav.commands``.
 
 Each subcommand lives in its own module exposing ``NAME``, ``HELP``, ``add_arguments(parser)`` and
-``run(args) -> int``, so adding one never means editing another's code.
+``run(args) -> int`` (and optionally ``EXAMPLE``, a one-line example shown by ``--help``), so adding
+one never means editing another's code: list its module in :data:`COMMAND_MODULES`.
+
+Errors a person can read: bad input, an unusable ``--out`` folder, a full disk or Ctrl-C each end
+with one line on stderr naming the problem and what to do, and a non-zero exit status; ``--debug``
+shows the traceback instead.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
+from importlib.metadata import PackageNotFoundError, version
+from types import ModuleType
 
 from metanav.config import ConfigError
 
 # module names under metanav.commands, in the order ``metanav --help`` lists them
-COMMAND_MODULES = ["demo", "eval", "ablate", "sweep", "compare", "dataset_info", "export_scene"]
+COMMAND_MODULES = ["demo", "eval", "ablate", "sweep", "compare", "view", "dataset_info", "export_scene"]
+
+DESCRIPTION = (
+    "MetaNav: a training-free vision-language navigation agent (3D spatial memory, history-aware "
+    "frontier planning, reflection) and the harness that evaluates it on GOAT-Bench, HM3D-OVON and "
+    "A-EQA — in embedded, generated houses offline, or on the real benchmark files with habitat-sim."
+)
+EPILOG = (
+    "start here:\n"
+    "  metanav demo                      one episode in a generated house, with pictures\n"
+    "  metanav eval --episodes 10        the embedded GOAT benchmark into outputs/eval/goat-metanav\n"
+    "  metanav <command> --help          the options of a command, with their defaults\n"
+)
+
+# exit statuses
+EXIT_BAD_INPUT = 2
+EXIT_MISSING_EXTRA = 3
+EXIT_OS_ERROR = 4
+EXIT_INTERRUPTED = 130
 
 
-def _load_commands() -> list:
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description's and example's line breaks and wraps option help as usual."""
+
+
+def package_version() -> str:
+    try:
+        return version("metanav")
+    except PackageNotFoundError:  # running from a source tree that was never installed
+        return "unknown"
+
+
+def _version_text() -> str:
+    from metanav.evaluation.version import code_fingerprint
+
+    return f"metanav {package_version()} (code {code_fingerprint()}, Python {sys.version.split()[0]})"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: computed only when asked (the code fingerprint reads the sources)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str = argparse.SUPPRESS, **kwargs: object) -> None:
+        super().__init__(option_strings, dest=dest, nargs=0, default=argparse.SUPPRESS,
+                         help="print the version and the code fingerprint, then exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        print(_version_text())
+        parser.exit()
+
+
+def _load_commands() -> list[ModuleType]:
     modules = []
     for name in COMMAND_MODULES:
         try:
@@ -28,28 +83,79 @@ def _load_commands() -> list:
     return modules
 
 
+def _add_debug(parser: argparse.ArgumentParser, default: object) -> None:
+    parser.add_argument("--debug", action="store_true", default=default,
+                        help="show the full traceback of an error instead of one line")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="metanav", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="metanav", description=DESCRIPTION, epilog=EPILOG, formatter_class=HelpFormatter)
+    parser.add_argument("--version", action=_VersionAction)
+    _add_debug(parser, False)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in _load_commands():
-        cmd = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        example = getattr(module, "EXAMPLE", None)
+        cmd = sub.add_parser(
+            module.NAME, help=module.HELP, description=module.HELP[:1].upper() + module.HELP[1:] + ".",
+            epilog=f"example:\n  {example}" if example else None, formatter_class=HelpFormatter,
+        )
         module.add_arguments(cmd)
+        _add_debug(cmd, argparse.SUPPRESS)  # `metanav eval --debug` works too, without undoing `metanav --debug eval`
         cmd.set_defaults(_run=module.run)
     return parser
+
+
+def describe_os_error(exc: OSError) -> str:
+    """One line for a failed file operation: the path, what went wrong, what to do."""
+    path = exc.filename if exc.filename is not None else "a file"
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return (f"no space left on the device while writing {path}: free some space or give another --out; "
+                "finished episodes are kept and the same command resumes")
+    if exc.errno == errno.EROFS:
+        return f"cannot write {path}: the file system is read-only; choose a folder you can write to with --out"
+    if exc.errno in (errno.EACCES, errno.EPERM):
+        return f"cannot write {path}: permission denied; choose a folder you can write to with --out"
+    if exc.errno == errno.ENOTDIR:
+        return f"{path}: a part of this path is a file, not a folder; choose another path"
+    if exc.errno == errno.EISDIR:
+        return f"{path} is a folder where a file was expected; choose another path"
+    if exc.errno == errno.ENOENT and exc.strerror:
+        return f"{path} does not exist"
+    reason = exc.strerror or str(exc)
+    return f"{reason}: {path}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    prefix = f"metanav {args.command}"
     try:
         return int(args._run(args) or 0)
-    except (ConfigError, FileNotFoundError, ValueError) as exc:
-        print(f"metanav {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt as exc:
+        if args.debug:
+            raise
+        detail = str(exc) or "stopped before anything was saved"
+        print(f"\n{prefix}: interrupted: {detail}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except ImportError as exc:
+        if args.debug:
+            raise
         # an optional extra (habitat-sim, ultralytics, ray) is missing: its message says how to get it
-        print(f"metanav {args.command}: missing optional dependency: {exc}", file=sys.stderr)
-        return 3
+        print(f"{prefix}: missing optional dependency: {exc}", file=sys.stderr)
+        return EXIT_MISSING_EXTRA
+    except OSError as exc:
+        if args.debug:
+            raise
+        if exc.errno is None:  # raised by our own code with a full message (e.g. "no summary.json")
+            print(f"{prefix}: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"{prefix}: error: {describe_os_error(exc)}", file=sys.stderr)
+        return EXIT_OS_ERROR
+    except (ConfigError, ValueError) as exc:
+        if args.debug:
+            raise
+        print(f"{prefix}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ from pathlib import Path
 
 NAME = "ablate"
 HELP = "run the paper's ablations (Table 5) on the same episodes and print the table with CIs"
+EXAMPLE = "metanav ablate --episodes 30 --variants metanav,no-reflection --out outputs/ablate/dev"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -15,20 +16,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_run_arguments(parser, agent=False)
     parser.add_argument("--variants", default=",".join(ABLATION_VARIANTS), metavar="A,B,…",
-                        help="agent variants to run (default: the paper's six)")
-    parser.add_argument("--out", default=None, metavar="DIR", help="folder (default outputs/ablate/<benchmark>); one sub-folder per variant")
+                        help=f"comma-separated agent variants (default: the paper's six, {','.join(ABLATION_VARIANTS)})")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="folder with one run sub-folder per variant and the combined report (default: outputs/ablate/<benchmark>)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config
-    from metanav.evaluation.experiments import ABLATION_VARIANTS, parse_values, run_many, write_combined
+    from metanav.evaluation.cli_options import build_config, interrupted, print_configs
+    from metanav.evaluation.experiments import ABLATION_VARIANTS, check_combined_dir, parse_values, run_many, write_combined
 
     variants = parse_values(args.variants)
     out = Path(args.out) if args.out else Path("outputs") / "ablate" / args.benchmark
     items = [(v, build_config(args, agent=v), out / v) for v in variants]
-    summaries = run_many(items)
-    rows = [(ABLATION_VARIANTS.get(v, v), s) for v, s in zip(variants, summaries)]
-    table = write_combined(out, f"Ablation on {args.benchmark} ({args.preset} preset)", rows, "architecture variant")
+    if args.print_config:
+        print_configs([(label, config) for label, config, _ in items])
+        return 0
+    labels = [ABLATION_VARIANTS.get(v, v) for v in variants]
+    check_combined_dir(out, "ablate", labels)
+    if args.dry_run:
+        from metanav.evaluation.plan import plan_runs
+
+        for plan in plan_runs(items):
+            print(plan.describe())
+        return 0
+    try:
+        summaries = run_many(items)
+    except KeyboardInterrupt:
+        raise interrupted([folder for _, _, folder in items]) from None
+    rows = list(zip(labels, summaries))
+    table = write_combined(out, f"Ablation on {args.benchmark} ({args.preset} preset)", rows, "architecture variant",
+                           kind="ablate")
     print(table)
     print(f"\nreport: {out / 'report.md'}")
     return 0

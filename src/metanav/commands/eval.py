@@ -1,4 +1,4 @@
-"""``metanav eval``: run one agent on one benchmark into a run folder (resumable)."""
+"""``metanav eval``: run one agent on one benchmark into a run folder (resumable, growable)."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 
 NAME = "eval"
 HELP = "evaluate an agent on GOAT-Bench, HM3D-OVON or A-EQA (embedded, or real files with --data)"
+EXAMPLE = "metanav eval --benchmark goat --episodes 30 --workers 2 --out outputs/eval/dev planner.alpha=0.5"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -14,18 +15,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     add_run_arguments(parser)
     parser.add_argument("--out", default=None, metavar="DIR",
-                        help="run folder (default outputs/eval/<benchmark>-<agent>); re-running resumes it")
+                        help="run folder; re-running resumes it, more --episodes grow it "
+                        "(default: outputs/eval/<benchmark>-<agent>)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config, default_out
+    from metanav.evaluation.cli_options import build_config, default_out, interrupted, print_configs
+
+    config = build_config(args)
+    if args.print_config:
+        print_configs([(args.agent, config)])
+        return 0
+    out = Path(args.out) if args.out else default_out("eval", args, args.agent)
+    if args.dry_run:
+        from metanav.evaluation.plan import plan_runs
+
+        for plan in plan_runs([(args.agent, config, out)]):
+            print(plan.describe())
+        return 0
     from metanav.evaluation.harness import run_evaluation
     from metanav.evaluation.report import comparison_table
     from metanav.evaluation.rundir import REPORT_FILE
 
-    config = build_config(args)
-    out = Path(args.out) if args.out else default_out("eval", args, args.agent)
-    summary = run_evaluation(config, out, label=args.agent)
+    try:
+        summary = run_evaluation(config, out, label=args.agent)
+    except KeyboardInterrupt:
+        raise interrupted([out]) from None
     print(comparison_table([(args.agent, summary)], first_header="agent"))
     print(f"\nreport: {out / REPORT_FILE}")
     return 0

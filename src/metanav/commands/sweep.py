@@ -7,33 +7,51 @@ from pathlib import Path
 
 NAME = "sweep"
 HELP = "sweep one setting over values on the same episodes (paper Figures 5-6) and plot the curves"
+EXAMPLE = "metanav sweep --param replan_interval --values 1,2,3,4,5 --episodes 30"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from metanav.evaluation.cli_options import add_run_arguments
+    from metanav.evaluation.experiments import SWEEP_PARAMS
 
     add_run_arguments(parser)
-    parser.add_argument("--param", required=True,
-                        help="replan_interval, buffer_size, alpha, beta, gamma, … or any config key (planner.sigma_m)")
-    parser.add_argument("--values", required=True, metavar="V1,V2,…", help="comma-separated values")
-    parser.add_argument("--out", default=None, metavar="DIR", help="folder (default outputs/sweep/<benchmark>-<param>)")
+    parser.add_argument("--param", required=True, metavar="NAME",
+                        help=f"the setting to vary: {', '.join(SWEEP_PARAMS)}, or any config key such as planner.sigma_m (required)")
+    parser.add_argument("--values", required=True, metavar="V1,V2,…", help="comma-separated values (required)")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help="folder with one run sub-folder per value and the combined report (default: outputs/sweep/<benchmark>-<param>)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config
-    from metanav.evaluation.experiments import parse_values, run_many, sweep_key, write_combined
-    from metanav.viz.plots import plot_sensitivity
+    from metanav.evaluation.cli_options import build_config, interrupted, print_configs
+    from metanav.evaluation.experiments import check_combined_dir, parse_values, run_many, sweep_key, write_combined
 
     key = sweep_key(args.param)
     values = parse_values(args.values)
     out = Path(args.out) if args.out else Path("outputs") / "sweep" / f"{args.benchmark}-{args.param}"
     items = [(f"{args.param}={v}", build_config(args, extra=[f"{key}={v}"]), out / f"{args.param}={v}") for v in values]
-    summaries = run_many(items)
+    if args.print_config:
+        print_configs([(label, config) for label, config, _ in items])
+        return 0
+    kind = f"sweep:{key}"
+    check_combined_dir(out, kind, [label for label, _, _ in items])
+    if args.dry_run:
+        from metanav.evaluation.plan import plan_runs
+
+        for plan in plan_runs(items):
+            print(plan.describe())
+        return 0
+    from metanav.viz.plots import plot_sensitivity
+
+    try:
+        summaries = run_many(items)
+    except KeyboardInterrupt:
+        raise interrupted([folder for _, _, folder in items]) from None
     plot_sensitivity(args.param, values, summaries, out / f"sensitivity_{args.param}.png")
     rows = [(label, s) for (label, _, _), s in zip(items, summaries)]
     table = write_combined(
         out, f"Sensitivity to {args.param} ({key}) on {args.benchmark}", rows, args.param,
-        extra_md=f"![sensitivity](sensitivity_{args.param}.png)\n\n",
+        extra_md=f"![sensitivity](sensitivity_{args.param}.png)\n\n", kind=kind,
     )
     print(table)
     print(f"\nreport: {out / 'report.md'}\nplot: {out / f'sensitivity_{args.param}.png'}")

@@ -12,8 +12,13 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-from metanav.config import MetaNavConfig, load_config
+from metanav.config import ConfigError, MetaNavConfig, available, load_config
+from metanav.evaluation.config import EvalConfig
 from metanav.evaluation.harness import BENCHMARKS, EXECUTORS, check_eval_settings
+from metanav.evaluation.rundir import EPISODES_FILE, read_finished
+from metanav.evaluation.wording import plural
+from metanav.perception.config import PerceptionConfig
+from metanav.reasoning.config import ReasoningConfig
 
 # flag attribute -> config key
 FLAG_KEYS = {
@@ -31,29 +36,46 @@ FLAG_KEYS = {
 
 
 def add_run_arguments(parser: argparse.ArgumentParser, agent: bool = True) -> None:
-    """The options of a run (``agent=False`` for commands that choose agents themselves)."""
-    parser.add_argument("--benchmark", choices=BENCHMARKS, default="goat", help="which benchmark (default goat)")
+    """The options of a run (``agent=False`` for commands that choose agents themselves).
+
+    Flags left out take the value of the preset and agent (the defaults shown are those of the
+    ``fast`` preset); ``--print-config`` shows what a command line resolves to.
+    """
+    e, r, p = EvalConfig(), ReasoningConfig(), PerceptionConfig()
+    parser.add_argument("--benchmark", choices=BENCHMARKS, default="goat", help="which benchmark (default: goat)")
     if agent:
-        parser.add_argument("--agent", default="metanav", metavar="CONFIG",
-                            help="agent variant from configs/agents (default metanav)")
-    parser.add_argument("--preset", default="fast", help="fast (embedded default, 320² views) or paper (1280², the paper's settings)")
+        parser.add_argument("--agent", default="metanav", metavar="NAME",
+                            help=f"agent variant, one of: {', '.join(available('agents'))} (default: metanav)")
+    parser.add_argument("--preset", default="fast", metavar="NAME",
+                        help=f"settings preset, one of: {', '.join(available('presets'))}; fast = embedded default "
+                        "with 320² views, paper = the paper's 1280² settings (default: fast)")
     parser.add_argument("--reasoning", choices=("offline", "openai"), default=None,
-                        help="reasoning backend (default offline; openai reads OPENAI_BASE_URL / OPENAI_API_KEY)")
-    parser.add_argument("--model", default=None, help="model name for the openai backend (default gpt-4o)")
-    parser.add_argument("--perception", choices=("gt", "yolo-world-sam"), default=None, help="perception backend (default gt)")
-    parser.add_argument("--episodes", type=int, default=None, metavar="N", help="number of episodes")
-    parser.add_argument("--seed", type=int, default=None, metavar="S", help="seed of the embedded episodes and of each episode's RNGs")
-    parser.add_argument("--workers", type=int, default=None, metavar="W", help="parallel episode workers")
-    parser.add_argument("--executor", choices=EXECUTORS, default=None, help="local process pool (default) or ray")
+                        help=f"reasoning backend; openai reads OPENAI_BASE_URL / OPENAI_API_KEY (default: {r.backend})")
+    parser.add_argument("--model", default=None, metavar="NAME", help=f"model name for the openai backend (default: {r.model})")
+    parser.add_argument("--perception", choices=("gt", "yolo-world-sam"), default=None,
+                        help=f"perception backend (default: {p.backend})")
+    parser.add_argument("--episodes", type=int, default=None, metavar="N",
+                        help=f"number of episodes; more on a finished folder appends to it (default: {e.episodes})")
+    parser.add_argument("--seed", type=int, default=None, metavar="S",
+                        help=f"seed of the embedded episodes and of each episode's RNGs (default: {e.seed})")
+    parser.add_argument("--workers", type=int, default=None, metavar="W",
+                        help=f"parallel episode workers; results do not depend on it (default: {e.workers})")
+    parser.add_argument("--executor", choices=EXECUTORS, default=None,
+                        help=f"local process pool or a Ray cluster (default: {e.executor})")
     parser.add_argument("--data", default=None, metavar="PATH",
                         help="real benchmark files (GOAT content file/split folder, OVON split file, A-EQA questions); "
-                        "runs on habitat-sim. Without it: the embedded benchmark")
+                        "runs on habitat-sim (default: none, the embedded benchmark)")
     parser.add_argument("--env", choices=("auto", "embedded", "habitat"), default=None,
-                        help="environment (default auto: embedded without --data, habitat with it)")
+                        help=f"environment; auto = embedded without --data, habitat with it (default: {e.env})")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--allow-offline-fallback", action="store_true",
                         help="go on when the model endpoint fails its preflight: every call then falls back")
-    parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides, e.g. planner.alpha=0.5")
+    parser.add_argument("--print-config", action="store_true",
+                        help="print the resolved config (YAML) and exit without running anything")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="check flags, overrides, data, endpoints and the output folder, say what would run, and exit")
+    parser.add_argument("overrides", nargs="*", metavar="key=value",
+                        help="config overrides applied last, e.g. planner.alpha=0.5 agent.max_steps=30")
 
 
 def flag_overrides(args: argparse.Namespace) -> list[str]:
@@ -75,8 +97,41 @@ def build_config(args: argparse.Namespace, agent: str | None = None, extra: Sequ
     """The resolved config of a run: preset, agent variant, flags, then key=value overrides."""
     name = agent if agent is not None else getattr(args, "agent", "metanav")
     config = load_config(args.preset, name, [*flag_overrides(args), *args.overrides, *extra])
-    check_eval_settings(config)
+    check_config(config)
     return config
+
+
+def check_config(config: MetaNavConfig) -> None:
+    """Every check that needs no file and no episode: harness settings and the camera.
+
+    Run before any folder is written, so a bad value (``sensor.width=-5``) leaves nothing behind.
+    """
+    from metanav.envs.config import check_sensor
+
+    check_eval_settings(config)
+    try:
+        check_sensor(config.sensor)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+
+
+def print_configs(items: Sequence[tuple[str, MetaNavConfig]]) -> None:
+    """``--print-config``: each resolved config as a YAML document, headed by its label."""
+    from metanav.config import to_yaml
+
+    for i, (label, config) in enumerate(items):
+        if len(items) > 1:
+            print(("---\n" if i else "") + f"# {label}")
+        print(to_yaml(config), end="")
+
+
+def interrupted(folders: Sequence[Path]) -> KeyboardInterrupt:
+    """The Ctrl-C the command line reports: how many episodes are saved where, and how to go on."""
+    counts = [len(read_finished(Path(f) / EPISODES_FILE)[0]) for f in folders]
+    where = str(folders[0]) if len(folders) == 1 else f"{len(folders)} run folders ({', '.join(map(str, folders))})"
+    return KeyboardInterrupt(
+        f"{plural(sum(counts), 'finished episode')} saved in {where}; run the same command to resume"
+    )
 
 
 def default_out(kind: str, args: argparse.Namespace, name: str) -> Path:

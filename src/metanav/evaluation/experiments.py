@@ -7,6 +7,8 @@ the episodes are loaded once and shared, so every configuration sees exactly the
 
 from __future__ import annotations
 
+import json
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -14,7 +16,17 @@ from typing import Any
 from metanav.config import ConfigError, MetaNavConfig
 from metanav.evaluation.harness import Factory, load_episodes, run_evaluation
 from metanav.evaluation.report import comparison_table
-from metanav.evaluation.rundir import check_run_dir
+from metanav.evaluation.rundir import (
+    CONFIG_FILE,
+    EPISODES_FILE,
+    EXPERIMENT_FILE,
+    REPORT_FILE,
+    RunDirError,
+    check_out_path,
+    check_run_dir,
+    write_json,
+)
+from metanav.evaluation.wording import plural
 
 # Paper Table 5, in the paper's order: agent variant -> row label.
 ABLATION_VARIANTS: dict[str, str] = {
@@ -71,17 +83,53 @@ def run_many(
 
     version = current_fingerprint()
     episodes = load_episodes(items[0][1])
-    return [
-        run_evaluation(config, folder, episodes=episodes, factory=factory, label=label, episodes_version=version)
-        for label, config, folder in items
-    ]
+    summaries = []
+    for i, (label, config, folder) in enumerate(items, start=1):
+        left = len(items) - i
+        after = f"{plural(left, 'configuration')} left after it" if left else "the last one"
+        print(f"configuration {i} of {len(items)}: {label} → {folder} ({after})", file=sys.stderr, flush=True)
+        summaries.append(
+            run_evaluation(config, folder, episodes=episodes, factory=factory, label=label, episodes_version=version)
+        )
+    return summaries
 
 
-def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]], first_header: str, extra_md: str = "") -> str:
-    """``<out>/report.md`` with the combined table, plus the SR/SPL and calls plots."""
+def check_combined_dir(out: Path, kind: str, labels: Sequence[str]) -> None:
+    """Refuse a combined folder whose report this experiment would overwrite without having written
+    it: a run folder of ``metanav eval``, a folder with a foreign ``report.md``, another kind of
+    experiment (``ablate`` vs ``sweep:<param>``), or one whose report has rows this run would drop."""
+    out = Path(out)
+    check_out_path(out)
+    if (out / CONFIG_FILE).is_file() or (out / EPISODES_FILE).is_file():
+        raise RunDirError(f"{out} is the run folder of one evaluation; give {kind.split(':')[0]} a folder of its own with --out")
+    marker = out / EXPERIMENT_FILE
+    if marker.is_file():
+        try:
+            old = json.loads(marker.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise RunDirError(f"{marker} cannot be read ({exc}); use another --out") from exc
+        if old.get("kind") != kind:
+            raise RunDirError(f"{out} holds the results of `{old.get('kind')}`, not `{kind}`; use another --out")
+        dropped = [lab for lab in old.get("labels", []) if lab not in labels]
+        if dropped:
+            raise RunDirError(
+                f"{out} already reports {', '.join(dropped)}, which this run leaves out; add them back "
+                "(an experiment folder can grow, not shrink) or use another --out"
+            )
+    elif (out / REPORT_FILE).exists():
+        raise RunDirError(f"{out} holds a {REPORT_FILE} no ablate or sweep wrote; use another --out")
+
+
+def write_combined(
+    out: Path, title: str, rows: list[tuple[str, dict[str, Any]]], first_header: str, extra_md: str = "",
+    kind: str = "ablate",
+) -> str:
+    """``<out>/report.md`` with the combined table, plus the SR/SPL and calls plots, and the
+    ``experiment.json`` marker (``kind`` and row labels) that :func:`check_combined_dir` reads."""
     from metanav.viz.plots import plot_calls, plot_configurations
 
     out.mkdir(parents=True, exist_ok=True)
+    write_json(out / EXPERIMENT_FILE, {"kind": kind, "labels": [label for label, _ in rows]})
     table = comparison_table(rows, first_header=first_header)
     by_name = dict(rows)
     plot_configurations(by_name, out / "sr_spl_by_configuration.png", title=title)
@@ -90,9 +138,11 @@ def write_combined(out: Path, title: str, rows: list[tuple[str, dict[str, Any]]]
     subtasks = {s["subtasks"] for _, s in rows}
     first = rows[0][1]
     st = first["settings"]
+    episodes_word = "episode" if n == {1} else "episodes"
+    subtasks_word = "subtask" if subtasks == {1} else "subtasks"
     text = (
-        f"# {title}\n\n{table}\n\nEach row: {', '.join(map(str, sorted(n)))} episodes (the same ones; "
-        f"{', '.join(map(str, sorted(subtasks)))} subtasks), mean [95% bootstrap CI over episodes]. "
+        f"# {title}\n\n{table}\n\nEach row: {', '.join(map(str, sorted(n)))} {episodes_word} (the same ones; "
+        f"{', '.join(map(str, sorted(subtasks)))} {subtasks_word}), mean [95% bootstrap CI over episodes]. "
         f"Preset `{first['preset']}`, reasoning `{first['reasoning']}`, perception `{first['perception']}`, "
         f"≤ {st['max_steps']} steps per subtask, success radius {st['success_radius_m']} m, data: {st['data']}, "
         f"seed {st['seed']}.\n\n"
