@@ -33,11 +33,43 @@ def test_real_goat_and_aeqa_samples(capsys: pytest.CaptureFixture[str], shared_b
     assert code == 0 and (info["scenes"], info["episodes"], info["subtasks"]["total"]) == (3, 30, 220)
     code, info = _run(capsys, "--benchmark", "eqa", str(shared_benchmarks / "aeqa" / "aeqa_questions-184.json"))
     assert code == 0 and (info["scenes"], info["questions"]["total"], info["categories"]) == (57, 184, 7)
-    code, info = _run(capsys, "--benchmark", "eqa", str(shared_benchmarks / "openeqa"))
-    assert code == 1 and info["problem"]["field"] == "[0].position"  # OpenEQA alone has no start poses
     code, info = _run(capsys, "--benchmark", "eqa", str(shared_benchmarks / "openeqa"),
                       "--poses", str(shared_benchmarks / "aeqa" / "aeqa_questions-184.json"))
-    assert code == 0 and info["episodes"] == 184
+    assert code == 0 and info["episodes"] == 184 and info["runnable"]["total"] == 184 and info["warnings"] == []
+
+
+def test_openeqa_file_without_poses_is_described(capsys: pytest.CaptureFixture[str], shared_benchmarks: Path) -> None:
+    """OpenEQA's own file: every question counted by category and source; missing poses are a warning."""
+    path = shared_benchmarks / "openeqa" / "open-eqa-v0.json"
+    items = read_json(path)
+    code, info = _run(capsys, "--benchmark", "eqa", str(path))
+    assert code == 0 and info["problem"] is None
+    q = info["questions"]
+    assert q["total"] == len(items) == 1636
+    assert sum(q["by_category"].values()) == 1636 and len(q["by_category"]) == 7
+    assert q["by_source"] == {"hm3d": sum(i["episode_history"].startswith("hm3d") for i in items),
+                              "scannet": sum(i["episode_history"].startswith("scannet") for i in items)}
+    assert info["subset"]["total"] == 184 and info["subset"]["by_source"] == {"hm3d": 184}  # the id list beside it
+    assert info["episodes"] == 0 and len(info["warnings"]) == 1
+    assert "no start pose" in info["warnings"][0] and "aeqa_questions-184.json" in info["warnings"][0]
+
+
+def test_openeqa_without_subset_warns_about_scannet(capsys: pytest.CaptureFixture[str], shared_benchmarks: Path,
+                                                    tmp_path: Path) -> None:
+    shutil.copy(shared_benchmarks / "openeqa" / "open-eqa-v0.json", tmp_path / "open-eqa-v0.json")
+    code, info = _run(capsys, "--benchmark", "eqa", str(tmp_path / "open-eqa-v0.json"))
+    assert code == 0 and "subset" not in info and info["questions"]["total"] == 1636
+    assert any("scannet" in w for w in info["warnings"])
+
+
+def test_unreadable_eqa_file_is_the_only_failure(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    bad = tmp_path / "questions.json"
+    bad.write_text("{not json")
+    code, info = _run(capsys, "--benchmark", "eqa", str(bad))
+    assert code == 1 and info["problem"]["file"] == str(bad)
+    bad.write_text(json.dumps({"questions": []}))
+    code, info = _run(capsys, "--benchmark", "eqa", str(bad))
+    assert code == 1 and "list" in info["problem"]["problem"]
 
 
 def test_ovon_both_namings(capsys: pytest.CaptureFixture[str]) -> None:

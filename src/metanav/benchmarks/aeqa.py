@@ -67,18 +67,48 @@ def _optional_string(f: Fields, item: dict, key: str, path: str) -> str | None:
     return str(value)
 
 
-def _parse_item(f0: Fields, item: Any, index: int, source: str) -> Episode:
+def has_start_pose(item: Any) -> bool:
+    """Whether a question item carries a start pose (3D-Mem's file does, OpenEQA's does not)."""
+    return isinstance(item, dict) and "position" in item and "rotation" in item
+
+
+def question_source(item: dict) -> str:
+    """Where a question's scene comes from: ``hm3d``, ``scannet``, ``embedded`` or the id's prefix.
+
+    OpenEQA names it in ``episode_history`` (``"hm3d-v0/…"``, ``"scannet-v0/…"``); 3D-Mem's file
+    uses the HM3D folder name; embedded items carry an ``"embedded/…"`` ``scene_id``.
+    """
+    ident = str(item.get("scene_id") or item.get("episode_history") or "")
+    if HM3D_FOLDER.match(ident) or ident.startswith(("hm3d", "data/scene_datasets/hm3d")):
+        return "hm3d"
+    head = ident.split("/")[0]
+    return head.removesuffix("-v0") if head else "unknown"
+
+
+def check_question(f0: Fields, item: Any, index: int) -> tuple[Fields, dict]:
+    """The checks every question item passes, pose or not: ``question_id``, ``question``,
+    ``answer``, ``category``, ``extra_answers``. Returns the episode-scoped fields and the item."""
     path = f"[{index}]"
     item = f0.dict_(item, path)
     f = f0.for_episode(item.get("question_id", index))
-    question_id = f.ident(item, "question_id", path)
-    question = f.string(item, "question", path)
-    if not question.strip():
+    f.ident(item, "question_id", path)
+    if not f.string(item, "question", path).strip():
         raise f.error(f"{path}.question", "empty question")
-    answer = f.string(item, "answer", path)
+    f.string(item, "answer", path)
+    f.string(item, "category", path)
     extra = item.get("extra_answers") or []
     if not isinstance(extra, list) or not all(isinstance(a, str) for a in extra):
         raise f.error(f"{path}.extra_answers", "expected a list of strings")
+    return f, item
+
+
+def _parse_item(f0: Fields, item: Any, index: int, source: str) -> Episode:
+    path = f"[{index}]"
+    f, item = check_question(f0, item, index)
+    question_id = f.ident(item, "question_id", path)
+    question = f.string(item, "question", path)
+    answer = f.string(item, "answer", path)
+    extra = item.get("extra_answers") or []
     if "position" not in item or "rotation" not in item:
         missing = "position" if "position" not in item else "rotation"
         raise f.error(
@@ -178,6 +208,38 @@ def _find_in_folder(folder: Path) -> tuple[Path, Path | None, Path | None]:
     )
 
 
+def resolve_files(
+    path: str | os.PathLike[str], subset: str | os.PathLike[str] | Iterable[str] | None = None
+) -> tuple[Path, str | os.PathLike[str] | Iterable[str] | None]:
+    """The questions file a path names (a folder holding either source, or the file itself) and the
+    subset to apply: the one given, else OpenEQA's 184-id list when it lies beside its file."""
+    p = Path(path)
+    auto_subset: Path | None = None
+    if p.is_dir():
+        p, auto_subset, _ = _find_in_folder(p)
+    elif not is_json_file(p):
+        raise FileNotFoundError(f"A-EQA file not found: {p}")
+    if subset is None and auto_subset is None and p.name == OPENEQA_FILE and (p.parent / OPENEQA_SUBSET_FILE).is_file():
+        auto_subset = p.parent / OPENEQA_SUBSET_FILE
+    return p, subset if subset is not None else auto_subset
+
+
+def read_questions(path: Path) -> list:
+    """The file's JSON list of question items (``DatasetFormatError`` if it is not one)."""
+    return _read_list(Path(path), "questions")
+
+
+def select_subset(items: list, subset: str | os.PathLike[str] | Iterable[str], source: Path) -> list:
+    """The items of the subset's question ids, in the subset's order; an id not in the file is an error."""
+    ids = _read_ids(Path(subset)) if isinstance(subset, (str, os.PathLike)) else [str(q) for q in subset]
+    by_id = {str(item.get("question_id")): item for item in items if isinstance(item, dict)}
+    missing = [q for q in ids if q not in by_id]
+    if missing:
+        raise DatasetFormatError(str(source), f"{len(missing)} subset question ids not in the file, e.g. {missing[0]}",
+                                 episode=missing[0], field="question_id")
+    return [by_id[q] for q in ids]
+
+
 def load_aeqa(
     path: str | os.PathLike[str],
     subset: str | os.PathLike[str] | Iterable[str] | None = None,
@@ -193,25 +255,10 @@ def load_aeqa(
     LLM-SPL, overriding the items' ``reference_path_length``. Order: the subset's order when one is
     given, else the file's.
     """
-    p = Path(path)
-    auto_subset: Path | None = None
-    if p.is_dir():
-        p, auto_subset, _ = _find_in_folder(p)
-    elif not is_json_file(p):
-        raise FileNotFoundError(f"A-EQA file not found: {p}")
-    items = _read_list(p, "questions")
-    if subset is None and auto_subset is None and p.name == OPENEQA_FILE and (p.parent / OPENEQA_SUBSET_FILE).is_file():
-        auto_subset = p.parent / OPENEQA_SUBSET_FILE
-    if subset is None:
-        subset = auto_subset
+    p, subset = resolve_files(path, subset)
+    items = read_questions(p)
     if subset is not None:
-        ids = _read_ids(Path(subset)) if isinstance(subset, (str, os.PathLike)) else [str(q) for q in subset]
-        by_id = {str(item.get("question_id")): item for item in items if isinstance(item, dict)}
-        missing = [q for q in ids if q not in by_id]
-        if missing:
-            raise DatasetFormatError(str(p), f"{len(missing)} subset question ids not in the file, e.g. {missing[0]}",
-                                     episode=missing[0], field="question_id")
-        items = [by_id[q] for q in ids]
+        items = select_subset(items, subset, p)
     if poses is not None:
         items = _merge_poses(items, _read_list(Path(poses), "questions with poses"), str(poses))
     episodes = parse_aeqa(items, str(p))

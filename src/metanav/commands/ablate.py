@@ -47,5 +47,8 @@ def run(args: argparse.Namespace) -> int:
     table = write_combined(out, f"Ablation on {args.benchmark} ({args.preset} preset)", rows, "architecture variant",
                            kind="ablate")
     print(table)
-    print(f"\nreport: {out / 'report.md'}")
+    from metanav.evaluation.paired import report_paired
+
+    print("\n" + report_paired(out, [(label, folder) for (label, _), (_, _, folder) in zip(rows, items)]))
+    print(f"report: {out / 'report.md'}")
     return 0

@@ -4,6 +4,11 @@ Prints one JSON object: how many scenes, episodes and subtasks (by goal type) th
 categories, the questions (EQA), what the loader dropped and why — and the first problem found, with
 the file, episode and field it is in. Every file is read even after a problem, so the counts cover
 what is usable. Exit status 0 when no problem was found, 1 otherwise.
+
+EQA files are described whatever they hold: OpenEQA's own ``open-eqa-v0.json`` (1,636 questions, no
+start poses) is counted by category and by source (HM3D, ScanNet), with the A-EQA subset when its id
+list lies beside it, and a warning says what a run still needs (3D-Mem's start poses, ``--poses``).
+A missing start pose is a warning, not a problem.
 """
 
 from __future__ import annotations
@@ -12,22 +17,25 @@ import argparse
 import json
 import warnings
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 from metanav.benchmarks.errors import DatasetFormatError, DatasetWarning
 from metanav.types import Episode
 
 NAME = "dataset-info"
-HELP = "check benchmark files (GOAT-Bench, HM3D-OVON, A-EQA): counts as JSON and the first problem found"
+HELP = "check benchmark files (GOAT-Bench, HM3D-OVON, A-EQA / OpenEQA): counts as JSON and the first problem found"
+EXAMPLE = "metanav dataset-info --benchmark eqa data/open-eqa-v0.json --poses data/aeqa_questions-184.json"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--benchmark", required=True, choices=("goat", "ovon", "eqa"))
+    parser.add_argument("--benchmark", required=True, choices=("goat", "ovon", "eqa"), help="which benchmark's format (required)")
     parser.add_argument("path", help="a content file, a split folder (GOAT / OVON) or the questions file (EQA)")
-    parser.add_argument("--split", default=None, help="OVON: split to read when PATH holds several")
-    parser.add_argument("--subset", default=None, help="EQA: the 184-question id list (default: beside the file)")
-    parser.add_argument("--poses", default=None, help="EQA: 3D-Mem's aeqa_questions-184.json with start poses")
-    parser.add_argument("--scenes", default=None, help="HM3D folder: also check every scene's files exist")
+    parser.add_argument("--split", default=None, metavar="NAME", help="OVON: split to read when PATH holds several (default: all)")
+    parser.add_argument("--subset", default=None, metavar="FILE",
+                        help="EQA: the 184-question id list (default: open-eqa-v0-184-questions.json beside the file, if there)")
+    parser.add_argument("--poses", default=None, metavar="FILE", help="EQA: 3D-Mem's aeqa_questions-184.json with start poses (default: none)")
+    parser.add_argument("--scenes", default=None, metavar="DIR", help="HM3D folder: also check every scene's files exist (default: no check)")
 
 
 def _problem(exc: Exception, path: str) -> dict[str, Any]:
@@ -79,6 +87,7 @@ def _navigation_counts(episodes: list[Episode]) -> dict[str, Any]:
 
 
 def _question_counts(episodes: list[Episode]) -> dict[str, Any]:
+    """Counts over the runnable episodes (questions with a start pose)."""
     by_cat = Counter(s.question_category or "" for e in episodes for s in e.subtasks)
     targets = Counter(s.category for e in episodes for s in e.subtasks if s.category)
     return {
@@ -88,6 +97,59 @@ def _question_counts(episodes: list[Episode]) -> dict[str, Any]:
         "target_classes": len(targets),
         "with_reference_path_length": sum(1 for e in episodes if e.reference_path_length is not None),
     }
+
+
+def _item_counts(items: list[dict]) -> dict[str, Any]:
+    """Counts over raw question items: total, by category, by scene source."""
+    from metanav.benchmarks.aeqa import question_source
+
+    by_cat = Counter(str(it.get("category", "")) for it in items)
+    by_source = Counter(question_source(it) for it in items)
+    return {"total": len(items), "by_category": dict(sorted(by_cat.items())), "by_source": dict(sorted(by_source.items()))}
+
+
+def _eqa_info(path: str, subset: str | None, poses: str | None) -> dict[str, Any]:
+    """Describe an EQA questions file, with or without start poses (raises only when it cannot be read)."""
+    from metanav.benchmarks import aeqa
+    from metanav.benchmarks.common import Fields
+
+    file, chosen = aeqa.resolve_files(path, subset)
+    items = aeqa.read_questions(file)
+    fields = Fields(str(file))
+    for i, item in enumerate(items):
+        aeqa.check_question(fields, item, i)
+    info: dict[str, Any] = {"files": 1, "questions_file": str(file)}
+    selected = items
+    if chosen is not None:
+        selected = aeqa.select_subset(items, chosen, file)
+        info["subset"] = {"file": str(chosen) if isinstance(chosen, (str, Path)) else None, **_item_counts(selected)}
+    posed = sum(1 for it in selected if aeqa.has_start_pose(it))
+    warnings_: list[str] = []
+    if poses is None and posed < len(selected):
+        episodes: list[Episode] = []
+        which = "A-EQA subset" if chosen is not None else "file"
+        warnings_.append(
+            f"{len(selected) - posed} of the {len(selected)} questions of this {which} have no start pose "
+            f"(OpenEQA's file has none): a run needs the poses of 3D-Mem's {aeqa.AEQA_3DMEM_FILE} — give it to "
+            f"`metanav eval --data` itself, or add `--poses` here to check the merge"
+        )
+        sources = _item_counts(selected)["by_source"]
+        if set(sources) - {"hm3d", "embedded"}:
+            other = ", ".join(f"{k} {v}" for k, v in sources.items() if k not in ("hm3d", "embedded"))
+            warnings_.append(f"questions on non-HM3D scenes ({other}) cannot run on habitat-sim's HM3D scenes")
+    else:
+        episodes = aeqa.load_aeqa(path, subset=subset, poses=poses)
+    info["scenes"] = len({str(it.get("scene_id") or it.get("episode_history")) for it in items})
+    info["episodes"] = len(episodes)
+    if episodes:
+        info.update(_question_counts(episodes))
+        info["runnable"] = info.pop("questions")
+    else:
+        cats = sorted({str(it.get("category", "")) for it in items})
+        info.update({"categories": len(cats), "category_names": cats})
+    info["questions"] = _item_counts(items)
+    info["warnings"] = warnings_
+    return info
 
 
 def _check_scenes(episodes: list[Episode], scenes_dir: str) -> tuple[dict[str, Any], dict[str, Any] | None]:
@@ -126,10 +188,7 @@ def dataset_info(
         warnings.simplefilter("always", DatasetWarning)
         try:
             if benchmark == "eqa":
-                from metanav.benchmarks.aeqa import load_aeqa
-
-                info["files"] = 1
-                episodes = load_aeqa(path, subset=subset, poses=poses)
+                info.update(_eqa_info(path, subset, poses))
             else:
                 episodes, info["files"], problems = _load_per_file(benchmark, path, split)
         except (DatasetFormatError, FileNotFoundError) as exc:
@@ -137,11 +196,13 @@ def dataset_info(
     skipped = [str(w.message) for w in caught if issubclass(w.category, DatasetWarning)]
     if skipped:
         info["skipped_episodes"] = {"count": len(skipped), "first": skipped[0]}
-    info["scenes"] = len({e.scene_id for e in episodes})
-    info["episodes"] = len(episodes)
-    info.update(_question_counts(episodes) if benchmark == "eqa" else _navigation_counts(episodes))
     if benchmark != "eqa":
+        info["scenes"] = len({e.scene_id for e in episodes})
+        info["episodes"] = len(episodes)
+        info.update(_navigation_counts(episodes))
         info["files_with_problems"] = len({p["file"] for p in problems})
+    else:
+        info.setdefault("episodes", 0)
     if scenes_dir:
         scene_info, scene_problem = _check_scenes(episodes, scenes_dir)
         info.update(scene_info)

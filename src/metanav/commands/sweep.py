@@ -28,6 +28,9 @@ def run(args: argparse.Namespace) -> int:
 
     key = sweep_key(args.param)
     values = parse_values(args.values)
+    from metanav.evaluation.seeds import refuse_tuning_on_report_seeds
+
+    refuse_tuning_on_report_seeds(build_config(args), "sweep")
     out = Path(args.out) if args.out else Path("outputs") / "sweep" / f"{args.benchmark}-{args.param}"
     items = [(f"{args.param}={v}", build_config(args, extra=[f"{key}={v}"]), out / f"{args.param}={v}") for v in values]
     if args.print_config:
@@ -54,5 +57,8 @@ def run(args: argparse.Namespace) -> int:
         extra_md=f"![sensitivity](sensitivity_{args.param}.png)\n\n", kind=kind,
     )
     print(table)
-    print(f"\nreport: {out / 'report.md'}\nplot: {out / f'sensitivity_{args.param}.png'}")
+    from metanav.evaluation.paired import report_paired
+
+    print("\n" + report_paired(out, [(label, folder) for (label, _), (_, _, folder) in zip(rows, items)], args.param))
+    print(f"report: {out / 'report.md'}\nplot: {out / f'sensitivity_{args.param}.png'}")
     return 0
