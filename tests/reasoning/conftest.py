@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import http.server
 import json
+import re
 import socket
 import threading
 import time
@@ -177,6 +178,49 @@ def fake_server():
         httpd.shutdown()
         httpd.server_close()
         thread.join(timeout=5)
+
+
+_FRONTIER_LINE = re.compile(r"frontier (\d+):")
+
+# One of every fault the server can inject, taken in turn with plausible answers between them.
+HOSTILE_CYCLE: list[tuple] = [
+    ("auto",),
+    ("raw", (b'{"choices": [{"index": 0, "message": {"role": "assistant", "content": "{\\"found\\": false, '
+             b'\\"reason\\": \\"\xff\xfe \\\\ud800\\"}"}}]}')),
+    ("cut", "{}"),
+    ("error200", 503, "model overloaded"),
+    ("auto",),
+    ("stream", '{"found": false, "confidence": 0.1}'),
+    ("huge", "", 2_000_000),
+    ("status", 500),
+    ("auto",),
+    ("drop",),
+    ("garbage",),
+    ("half_json", "{}"),
+    ("auto",),
+    ("slow", 0.6, "{}"),
+    ("empty_choices",),
+]
+
+
+def hostile_answer(body: dict[str, Any]) -> str:
+    """A usable answer for any MetaNav call, laced with what used to poison runs (a lone surrogate
+    escape, NUL) in the free-text fields that reach later prompts."""
+    text = json.dumps(body)
+    if "score every frontier" in text:
+        ids = sorted({int(i) for i in _FRONTIER_LINE.findall(text)})
+        return json.dumps({"scores": [{"id": i, "score": 0.3 + 0.1 * (k % 5), "reason": "r"} for k, i in enumerate(ids)]})
+    poison = "stuck \\ud800 here\\u0000"
+    return ('{"found": false, "confidence": 0.2, "summary": "' + poison + '", "avoid": ["' + poison + '"], '
+            '"try": ["frontier 1"], "evidence": "' + poison + '", "answer": "' + poison + '"}')
+
+
+@pytest.fixture
+def hostile():
+    """The fault cycle and the poisoned answerer above (importlib mode cannot import conftest by name)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(cycle=list(HOSTILE_CYCLE), answer=hostile_answer)
 
 
 @pytest.fixture

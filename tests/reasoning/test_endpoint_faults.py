@@ -43,9 +43,9 @@ class Clock:
 
 
 def config(base_url: str, **over) -> ReasoningConfig:
-    settings = dict(backend="openai", model="test-vlm", llm_model="test-llm", base_url=base_url,
-                    api_key_env="METANAV_TEST_KEY", timeout_s=0.3, max_retries=3, backoff_base_s=0.01,
-                    backoff_max_s=0.02, max_reasks=1)
+    settings = {"backend": "openai", "model": "test-vlm", "llm_model": "test-llm", "base_url": base_url,
+                "api_key_env": "METANAV_TEST_KEY", "timeout_s": 0.3, "max_retries": 3, "backoff_base_s": 0.01,
+                "backoff_max_s": 0.02, "max_reasks": 1}
     settings.update(over)
     return ReasoningConfig(**settings)
 
@@ -85,6 +85,9 @@ def test_cleaning_replaces_surrogates_drops_controls_and_caps():
     assert text == f"a{REPLACEMENT}bcd\te\nf" + "z" * 11 and len(repairs.notes()) == 3  # 2 dropped, then cut to 20
     value, repairs = clean_value({"k\udfff": ["\x00x"] * 10, "n": 3}, max_chars=10, max_items=4)
     assert value == {f"k{REPLACEMENT}": ["x"] * 4, "n": 3} and repairs
+    escaped, repairs = clean_text('{"e": "a \\ud800 b \\ud83d\\ude00 c \\\\ud800"}', 1000)
+    assert escaped == '{"e": "a \\ufffd b \\ud83d\\ude00 c \\\\ud800"}'  # lone escape fixed; pair, literal kept
+    assert json.loads(escaped)["e"] == "a \ufffd b \U0001f600 c \\ud800" and repairs
     scores = {i: 0.5 for i in range(10)}  # one score per frontier: mappings are never cut
     assert clean_value(scores, 10, 4)[0] == scores
     assert clean_value({"a": [1.0, "ok"]}, 10, 4)[1].notes() == []  # clean input: nothing recorded
@@ -315,7 +318,7 @@ def test_fallback_warning_threshold():
 def test_cache_key_includes_the_endpoint(fake_server, dead_url, kit, tmp_path):
     req = scoring(kit)
     fake_server.responder = lambda body: scores_json(req.frontier_ids, best=4)
-    cache = dict(cache_mode="read-write", cache_path=str(tmp_path / "c.sqlite"))
+    cache = {"cache_mode": "read-write", "cache_path": str(tmp_path / "c.sqlite")}
     live = backend(fake_server.base_url, **cache)
     assert live.score_frontiers(req).best() == 4
     live.close()

@@ -9,7 +9,9 @@ parsing) and every parsed value through :func:`clean_value` (strings that JSON e
 lists of any length), and records each repair. Outgoing messages go through :func:`sendable`, so a
 request is serialisable by construction whatever text reached the prompt.
 
-Cleaning means: lone surrogates → U+FFFD (the Unicode replacement character); NUL, C0 controls other
+Cleaning means: lone surrogates → U+FFFD (the Unicode replacement character), and so are JSON
+escapes of lone surrogates (``\\ud800`` → ``\\ufffd``: the parser would otherwise decode them back
+into surrogates; valid pairs are kept); NUL, C0 controls other
 than tab and newline, DEL and C1 controls dropped; a string longer than its cap cut to the cap; a list
 longer than its cap cut to the cap. Nothing else is changed.
 """
@@ -25,6 +27,12 @@ REPLACEMENT = "\ufffd"
 
 _SURROGATES = re.compile("[\ud800-\udfff]")
 _CONTROLS = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f]")  # keeps \t (0x09) and \n (0x0a)
+# a JSON \\uXXXX escape of a surrogate (after an even run of backslashes, so a real escape), with
+# the low half that would make it a valid pair
+_SURROGATE_ESCAPE = re.compile(
+    r"(?<!\\)((?:\\\\)*)\\u([dD][89abAB][0-9a-fA-F]{2})(\\u[dD][c-fC-F][0-9a-fA-F]{2})?"
+    r"|(?<!\\)((?:\\\\)*)\\u([dD][c-fC-F][0-9a-fA-F]{2})"
+)
 
 
 class Repairs:
@@ -45,7 +53,18 @@ class Repairs:
         return [f"model text: {n} {kind}" for kind, n in sorted(self._counts.items())]
 
 
+def _escape_fix(match: re.Match[str], count: list[int]) -> str:
+    if match.group(2) is not None and match.group(3) is not None:
+        return match.group(0)  # a valid pair (an emoji, say): keep it
+    count[0] += 1
+    backslashes = match.group(1) if match.group(1) is not None else match.group(4)
+    return backslashes + "\\ufffd"
+
+
 def _clean_chars(text: str, repairs: Repairs) -> str:
+    lone_escapes = [0]
+    text = _SURROGATE_ESCAPE.sub(lambda m: _escape_fix(m, lone_escapes), text)
+    repairs.add("lone surrogate escape(s) replaced", lone_escapes[0])
     text, n_sur = _SURROGATES.subn(REPLACEMENT, text)
     repairs.add("lone surrogate(s) replaced", n_sur)
     text, n_ctl = _CONTROLS.subn("", text)
