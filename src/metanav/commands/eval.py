@@ -42,5 +42,10 @@ def run(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         raise interrupted([out]) from None
     print(comparison_table([(args.agent, summary)], first_header="agent"))
+    from metanav.evaluation.report import conventions_line
+    from metanav.evaluation.seeds import describe_split
+
+    print(conventions_line(summary))
+    print(describe_split(config))
     print(f"\nreport: {out / REPORT_FILE}")
     return 0

@@ -228,3 +228,43 @@ def paired_markdown(results: Sequence[dict[str, Any]], first_header: str = "conf
         + paired_table(results, first_header)
         + "\n"
     )
+
+
+PAIRED_FILE = "paired.json"
+
+
+def pair_runs(runs: Sequence[tuple[str, Path]], reference: int = 0) -> dict[str, dict[str, Any]]:
+    """``{label: paired block}`` of every run against ``runs[reference]`` (folders of one experiment)."""
+    from metanav.evaluation.report import load_summary
+
+    ref_label, ref_dir = runs[reference]
+    ref_records = load_records(ref_dir)
+    summary = load_summary(ref_dir)
+    level = float(summary.get("ci_level", 0.95))
+    seed = int((summary.get("settings") or {}).get("seed", 0))
+    return {
+        label: compare_records(ref_records, load_records(folder), reference_label=ref_label, candidate_label=label,
+                               level=level, seed=seed)
+        for i, (label, folder) in enumerate(runs) if i != reference
+    }
+
+
+def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str = "configuration") -> str:
+    """Pair an ablate / sweep's runs against its first, append the paired table and the run's
+    protocol / motion / seed split to ``out/report.md``, write ``out/paired.json``
+    (``{"reference", "paired_by_configuration": {label: block}}``) and return the text to print."""
+    from metanav.evaluation.report import load_summary
+
+    if len(runs) < 2:
+        return ""
+    by_config = pair_runs(runs)
+    first = load_summary(runs[0][1])
+    rundir.write_json(Path(out) / PAIRED_FILE, {"reference": runs[0][0], "paired_by_configuration": by_config})
+    conventions = (f"Protocol `{first.get('protocol', 'paper')}`, motion `{first.get('motion', 'shortest-path')}`, "
+                   f"split `{first.get('split', 'development')}` (docs/conventions.md).")
+    text = paired_markdown(list(by_config.values()), first_header) + "\n" + conventions + "\n"
+    report = Path(out) / rundir.REPORT_FILE
+    if report.is_file():
+        report.write_text(report.read_text(encoding="utf-8") + "\n## Paired against the reference\n\n" + text,
+                          encoding="utf-8")
+    return text
