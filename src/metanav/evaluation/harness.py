@@ -287,9 +287,8 @@ def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Se
     workers = min(int(config.eval.workers), len(pending))
     threads = worker_setup.threads_per_worker(workers)
     preload = worker_setup.preload_modules(env_kind(config), str(config.reasoning.backend))
-    ctx = worker_setup.worker_context(preload, threads)
     init = (config, out_dir, factory, threads)
-    with worker_setup.thread_environment(threads), ProcessPoolExecutor(
+    with worker_setup.pool_context(preload, threads) as ctx, ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init_pool_worker, initargs=init
     ) as pool:
         futures = {pool.submit(_run_in_pool_worker, i, ep) for i, ep in pending}

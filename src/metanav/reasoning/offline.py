@@ -109,6 +109,13 @@ class Embedder:
                 cls._shared = Embedder()
             return cls._shared
 
+    def load(self) -> float:
+        """Load the model now rather than at the first embedding (a worker warms up before its first
+        episode); returns how long loading took, in milliseconds (0 when it was loaded already)."""
+        loaded = self._model is not None
+        self._load()
+        return 0.0 if loaded else self.load_ms
+
     def _load(self) -> Any:
         if self._model is None:
             os.environ.setdefault("HF_HUB_OFFLINE", "1")  # never reach for the hub at run time

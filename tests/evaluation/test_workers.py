@@ -1,0 +1,77 @@
+"""Worker pinning and start-up (metanav.evaluation.workers)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import pytest
+
+from metanav.evaluation import workers
+
+
+def test_threads_per_worker_shares_the_cores():
+    assert workers.threads_per_worker(1, cores=2) == 2
+    assert workers.threads_per_worker(2, cores=2) == 1
+    assert workers.threads_per_worker(3, cores=2) == 1  # never 0
+    assert workers.threads_per_worker(2, cores=8) == 4
+    with pytest.raises(ValueError, match="workers"):
+        workers.threads_per_worker(0)
+
+
+def test_thread_environment_sets_then_restores(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
+    with workers.thread_environment(1):
+        for name in workers.THREAD_VARIABLES:
+            assert os.environ[name] == "1"
+        assert os.environ[workers.WORKER_THREADS_VARIABLE] == "1"
+    assert os.environ["OMP_NUM_THREADS"] == "7"
+    assert "MKL_NUM_THREADS" not in os.environ
+    with pytest.raises(ValueError, match="threads"), workers.thread_environment(0):
+        pass
+
+
+def test_pin_worker_caps_loaded_pools_in_a_fresh_process():
+    code = (
+        "import numpy, threadpoolctl\n"
+        "from metanav.evaluation.workers import pin_worker\n"
+        "n = pin_worker(1)\n"
+        "pools = threadpoolctl.threadpool_info()\n"
+        "print(n, max(p['num_threads'] for p in pools))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in workers.THREAD_VARIABLES}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120, check=True)
+    assert out.stdout.split() == ["1", "1"]
+
+
+def _worker_view() -> tuple[str | None, int]:
+    import threadpoolctl
+
+    return os.environ.get("OMP_NUM_THREADS"), max(p["num_threads"] for p in threadpoolctl.threadpool_info())
+
+
+def test_pool_workers_start_with_their_share():
+    """Workers forked from the fork server see the thread count they were given and report a
+    start-up time (process start → ready)."""
+    with workers.pool_context(["numpy"], 1) as ctx, ProcessPoolExecutor(
+        2, mp_context=ctx, initializer=workers.pin_worker, initargs=(1,)
+    ) as pool:
+        views = list(pool.map(_worker_view_after_pin, range(2)))
+    for omp, blas, startup in views:
+        assert omp == "1"
+        assert blas == 1
+        assert 0.0 <= startup < 600.0
+
+
+def _worker_view_after_pin(_: int) -> tuple[str | None, int, float]:
+    omp, blas = _worker_view()
+    return omp, blas, workers.mark_ready()
+
+
+def test_preload_lists_the_model_stack_only_for_the_offline_backend():
+    assert "torch" in workers.preload_modules("embedded", "offline")
+    assert "torch" not in workers.preload_modules("embedded", "openai")
+    assert "metanav.envs.embedded" not in workers.preload_modules("habitat", "openai")
