@@ -100,29 +100,15 @@ def test_ovon_synonyms_ask_for_a_synonym(small_config):
         assert ep.info["geodesic_distance"] >= ep.info["euclidean_distance"] - 1e-6
 
 
-def test_eqa_answers_follow_the_house(small_config):
+def test_eqa_episodes_parse_with_answers_and_reference_paths(small_config):
+    """Template-by-template truth is checked in test_eqa_questions.py; here the parsed episodes."""
     eps = make_episodes("eqa", 6, 0, small_config) + make_episodes("eqa", 6, 4, small_config)
     kinds = set()
     for ep in eps:
-        world = world_for_config(seed_from_scene_id(ep.scene_id), small_config)
-        by_id = {o.object_id: o for o in world.house.objects}
         sub = ep.subtasks[0]
         kinds.add(" ".join(sub.question.split(" ")[:2]))
         assert sub.goal_type == GoalType.QUESTION and sub.question and sub.answer
         assert ep.reference_path_length is not None and ep.reference_path_length > 0
-        obj = by_id.get(sub.target_object_id or "")
-        if sub.question.startswith("What color"):
-            assert sub.answer == obj.color
-        elif sub.question.startswith("In which room"):
-            assert sub.answer == world.house.rooms[obj.room_id].room_type
-        elif sub.question.startswith("How many"):
-            assert int(sub.answer) >= 1
-        elif sub.question.startswith("Is there"):
-            assert sub.answer in ("yes", "no")
-        elif sub.question.startswith("Is the "):
-            assert sub.answer == ("yes" if sub.question.endswith(f" {obj.color}?") else "no")
-        elif sub.question.startswith("What is the largest"):
-            assert sub.answer == obj.category
     assert len(kinds) >= 3  # several kinds of question
 
 

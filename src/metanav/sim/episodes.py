@@ -35,6 +35,7 @@ from metanav.benchmarks.aeqa import parse_aeqa
 from metanav.benchmarks.goat import parse_goat_content
 from metanav.benchmarks.ovon import parse_ovon
 from metanav.geometry import quat_from_yaw
+from metanav.sim.eqa_questions import AnswerBalancer, HouseQuestions
 from metanav.sim.goals import ViewPoint, distinct_descriptions, image_goals, view_points
 from metanav.sim.house import ObjectInstance, scene_id_for_seed
 from metanav.sim.world import World, world_for_config
@@ -283,104 +284,6 @@ def ovon_content(world: World, config: Any, num_episodes: int, rng: np.random.Ge
 # A-EQA
 # --------------------------------------------------------------------------------------------------
 
-_NUMBER_WORDS = ["zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten"]
-
-
-def _plural(word: str) -> str:
-    if word.endswith(("s", "sh", "ch", "x")):
-        return word + "es"
-    if word.endswith("y") and word[-2:-1] not in "aeiou":
-        return word[:-1] + "ies"
-    return word + "s"
-
-
-def _question(world: World, goals: _Goals, rng: np.random.Generator, valid: dict[str, list[ObjectInstance]]) -> dict[str, Any] | None:
-    """One question with its answer and the objects (or room) that show it; None if the draw fails."""
-    house = world.house
-    vocab = house.vocabulary
-    kind = str(rng.choice(["color", "material", "count", "location", "existence", "on_top", "color_check", "largest"]))
-    objs = [o for lst in valid.values() for o in lst]
-    obj = objs[int(rng.integers(len(objs)))]
-    room = house.rooms[obj.room_id]
-    in_room = [o for o in house.objects if o.room_id == room.room_id and o.category == obj.category]
-    where = f"the {room.room_type}"
-    syn = list(vocab.category(obj.category).synonyms)
-    if kind in ("color", "material"):
-        same_type_rooms = [r for r in house.rooms if r.room_type == room.room_type]
-        if len(in_room) != 1 or len(same_type_rooms) != 1:
-            return None
-        if kind == "color":
-            q, a, cat = f"What color is the {obj.category} in {where}?", obj.color, "attribute recognition"
-        else:
-            q, a, cat = f"What material is the {obj.category} in {where} made of?", obj.material, "attribute recognition"
-        return {"question": q, "answer": a, "category": cat, "objects": [obj], "room": None, "class": obj.category, "extra": []}
-    unique_room = sum(r.room_type == room.room_type for r in house.rooms) == 1
-    if kind == "color_check":  # yes / no about an attribute: half the time the colour is another one
-        if len(in_room) != 1 or not unique_room:
-            return None
-        asked = obj.color
-        if rng.random() < 0.5:
-            others = [c for c in vocab.category(obj.category).colors if c != obj.color]
-            if not others:
-                return None
-            asked = others[int(rng.integers(len(others)))]
-        q = f"Is the {obj.category} in {where} {asked}?"
-        return {"question": q, "answer": "yes" if asked == obj.color else "no", "category": "attribute recognition",
-                "objects": [obj], "room": None, "class": obj.category, "extra": []}
-    if kind == "largest":  # the biggest piece of furniture by footprint, when it clearly is
-        floor = sorted((o for o in house.objects if o.room_id == room.room_id and o.placement in ("wall", "free")
-                        and not vocab.category(o.category).walkable), key=lambda o: -float(o.dims[0] * o.dims[2]))
-        if not unique_room or len(floor) < 2 or floor[0].dims[0] * floor[0].dims[2] < 1.3 * floor[1].dims[0] * floor[1].dims[2]:
-            return None
-        big = floor[0]
-        if not goals.view_points(big):
-            return None
-        q = f"What is the largest piece of furniture in {where}?"
-        return {"question": q, "answer": big.category, "category": "object recognition", "objects": [big], "room": None,
-                "class": big.category, "extra": list(vocab.category(big.category).synonyms)}
-    if kind == "count":
-        same_type_rooms = [r for r in house.rooms if r.room_type == room.room_type]
-        if len(same_type_rooms) != 1 or not all(goals.view_points(o) for o in in_room):
-            return None
-        n = len(in_room)
-        q = f"How many {_plural(obj.category)} are there in {where}?"
-        return {"question": q, "answer": str(n), "category": "spatial understanding", "objects": in_room, "room": None,
-                "class": obj.category, "extra": [_NUMBER_WORDS[n]] if n < len(_NUMBER_WORDS) else []}
-    if kind == "location":
-        same = [o for o in house.objects if o.category == obj.category and o.color == obj.color]
-        if len(same) != 1:
-            return None
-        q = f"In which room is the {obj.color} {obj.category}?"
-        return {"question": q, "answer": room.room_type, "category": "object localization", "objects": [obj], "room": None,
-                "class": obj.category, "extra": []}
-    if kind == "existence":
-        if rng.random() < 0.5:
-            if sum(r.room_type == room.room_type for r in house.rooms) != 1:
-                return None
-            q = f"Is there a {obj.category} in {where}?"
-            return {"question": q, "answer": "yes", "category": "object recognition", "objects": [obj], "room": None,
-                    "class": obj.category, "extra": []}
-        present = {o.category for o in house.objects}
-        absent = sorted(c for c in vocab.categories if c not in present)
-        if not absent:
-            return None
-        c = absent[int(rng.integers(len(absent)))]
-        q = f"Is there a {c} anywhere in the house?"
-        return {"question": q, "answer": "no", "category": "object recognition", "objects": [], "room": "all",
-                "class": c, "extra": []}
-    # on_top: what stands on a support
-    support = house.object_by_instance(obj.parent) if obj.parent is not None and obj.placement == "surface" else None
-    if support is None:
-        return None
-    on_it = [o for o in house.objects if o.parent == support.instance_id and o.placement == "surface"]
-    twins = [o for o in house.objects if o.category == support.category and o.room_id == support.room_id]
-    if len(on_it) != 1 or len(twins) != 1 or sum(r.room_type == room.room_type for r in house.rooms) != 1:
-        return None
-    q = f"What is on top of the {support.category} in {where}?"
-    return {"question": q, "answer": f"a {obj.color} {obj.category}", "category": "spatial understanding",
-            "objects": [obj], "room": None, "class": obj.category, "extra": [obj.category] + syn}
-
-
 def _tour_length(world: World, start: np.ndarray, targets: list[np.ndarray]) -> float:
     """Greedy tour visiting every target (nearest first): the path to check a whole-house answer."""
     nav, pos, total = world.navmap, start, 0.0
@@ -394,42 +297,41 @@ def _tour_length(world: World, start: np.ndarray, targets: list[np.ndarray]) -> 
 
 
 def eqa_items(world: World, config: Any, num_episodes: int, rng: np.random.Generator) -> list[dict[str, Any]]:
+    """A-EQA items for one house: questions from :mod:`metanav.sim.eqa_questions` (A-EQA's seven
+    categories, balanced answers), each with a start far from what shows its answer and the
+    reference path length to see it (a tour when several objects or rooms must be looked at)."""
     goals = _Goals(world, config)
-    valid = goals.valid()
     house = world.house
+    maker = HouseQuestions(house, lambda o: bool(goals.view_points(o)), AnswerBalancer(house.seed))
     items, seen = [], set()
     for _ in range(num_episodes * 40):
         if len(items) >= num_episodes:
             break
-        q = _question(world, goals, rng, valid)
-        if q is None or q["question"] in seen:
+        q = maker.draw(rng)
+        if q is None or q.question in seen:
             continue
-        seen.add(q["question"])
-        if q["room"] == "all":
-            targets = [world.navmap.snap(r.center) for r in house.rooms]
-        else:
-            targets = goals.goal_points(q["objects"])
+        seen.add(q.question)
+        room_points = [world.navmap.snap(r.center) for r in q.rooms]
+        targets = goals.goal_points(q.objects) + room_points
         pos, yaw, _ = _start(goals, rng, targets)
-        if q["room"] == "all":
-            ref = _tour_length(world, pos, targets)
-        elif len(q["objects"]) > 1:
-            ref = _tour_length(world, pos, [goals.view_points(o)[0].position for o in q["objects"]])
+        if len(q.objects) + len(q.rooms) > 1:
+            ref = _tour_length(world, pos, [goals.view_points(o)[0].position for o in q.objects] + room_points)
         else:
             ref = world.navmap.geodesic_distance(pos, targets)
-        rot = quat_from_yaw(yaw)
-        target = q["objects"][0] if len(q["objects"]) == 1 else None
+        target = q.objects[0] if len(q.objects) == 1 else None
         items.append({
-            "question": q["question"],
-            "answer": q["answer"],
-            "extra_answers": q["extra"],
-            "category": q["category"],
+            "question": q.question,
+            "answer": q.answer,
+            "extra_answers": q.extra,
+            "category": q.category,
+            "template": q.template,
             "question_id": f"{house.seed:05d}-q{len(items)}",
             "episode_history": house.scene_id,
             "scene_id": house.scene_id,
             "position": _r(pos),
-            "rotation": _r(rot),
+            "rotation": _r(quat_from_yaw(yaw)),
             "object_id": target.object_id if target is not None else None,
-            "class": q["class"],
+            "class": q.klass,
             "reference_path_length": _r(ref),
         })
     return items
