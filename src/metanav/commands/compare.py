@@ -30,7 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON (paired Δ with CIs) instead of tables")
     parser.add_argument("--allow-mismatch", action="store_true",
                         help="compare runs whose benchmark, episodes, seed, protocol, sensor or step budget differ (warns)")
-    parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md, compare.json and plots here")
+    parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md, compare.json, report.html and plots here")
 
 
 def run_folders(paths: list[str]) -> list[Path]:
@@ -176,4 +176,9 @@ def _write_out(out: Path, result: dict[str, Any], rows: list, table: str, paired
         f"# Comparison ({bench})\n{warning}\n{table}\n\n{paired}\n{conventions}\n\nRuns:\n{sources}\n\n"
         "![SR/SPL](compare_sr_spl.png)\n\n![calls](compare_calls.png)\n", encoding="utf-8")
     (out / "compare.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    print(f"written: {out / 'compare.md'}, {out / 'compare.json'}", file=sys.stderr)
+    from metanav.viz.html import write_comparison_page
+
+    page = write_comparison_page(out, [(r["label"], Path(r["dir"])) for r in result["runs"]],
+                                 result["paired_by_configuration"], title=f"Comparison ({bench})",
+                                 reference=result["reference"])
+    print(f"written: {out / 'compare.md'}, {out / 'compare.json'}, {page}", file=sys.stderr)

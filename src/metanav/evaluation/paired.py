@@ -260,6 +260,11 @@ def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str
     by_config = pair_runs(runs)
     first = load_summary(runs[0][1])
     rundir.write_json(Path(out) / PAIRED_FILE, {"reference": runs[0][0], "paired_by_configuration": by_config})
+    from metanav.viz.html import write_comparison_page
+
+    report = Path(out) / rundir.REPORT_FILE
+    title = report.read_text(encoding="utf-8").splitlines()[0].lstrip("# ") if report.is_file() else "Comparison"
+    write_comparison_page(Path(out), runs, by_config, title=title, reference=runs[0][0])  # report.html with Δ
     conventions = (f"Protocol `{first.get('protocol', 'paper')}`, motion `{first.get('motion', 'shortest-path')}`, "
                    f"split `{first.get('split', 'development')}` (docs/conventions.md).")
     text = paired_markdown(list(by_config.values()), first_header) + "\n" + conventions + "\n"

@@ -127,8 +127,40 @@ def write_comparison_page(
 def _paired_for(paired: Mapping[str, Any] | None, label: str) -> Mapping[str, Any]:
     if not isinstance(paired, Mapping):
         return {}
-    inner = paired.get("paired", paired)
+    inner: Any = paired
+    if isinstance(paired.get("paired_by_configuration"), Mapping):  # compare.json / paired.json
+        inner = paired["paired_by_configuration"]
+    elif isinstance(paired.get("paired"), Mapping) and label in paired["paired"]:
+        inner = paired["paired"]
     block = inner.get(label) if isinstance(inner, Mapping) else None
     if isinstance(block, Mapping) and "paired" in block and isinstance(block["paired"], Mapping):
         block = block["paired"]
     return block if isinstance(block, Mapping) else {}
+
+
+def _canonical(data: Any) -> str:
+    return json.dumps(data, sort_keys=True, allow_nan=False)
+
+
+def run_folders_of(out_dir: Path, rows: Sequence[tuple[str, Mapping[str, Any]]]) -> list[tuple[str, Path]]:
+    """(label, sub-folder) of each row of an ablate / sweep: the sub-folder of ``out_dir`` whose
+    ``summary.json`` is the row's summary (rows carry only labels and summaries)."""
+    written: dict[str, Path] = {}
+    for path in sorted(Path(out_dir).glob(f"*/{rundir.SUMMARY_FILE}")):
+        try:
+            written.setdefault(_canonical(json.loads(path.read_text(encoding="utf-8"))), path.parent)
+        except (OSError, ValueError):
+            continue
+    out = []
+    for label, summary in rows:
+        folder = written.get(_canonical(summary))
+        if folder is not None:
+            out.append((label, folder))
+    return out
+
+
+def write_experiment_page(out_dir: Path, rows: Sequence[tuple[str, Mapping[str, Any]]], title: str) -> Path:
+    """The comparison page of an ablate / sweep folder from its combined rows, before the paired
+    statistics exist (:func:`metanav.evaluation.paired.report_paired` rewrites it with the Δ column)."""
+    runs = run_folders_of(out_dir, rows)
+    return write_comparison_page(out_dir, runs, None, title=title)

@@ -307,10 +307,13 @@ def write_run_page(
     no_trajectory = [s["id"] for s in data["subtasks"] if not s["trajectory"]]
     if no_trajectory:
         notices.append(f"{_plural(len(no_trajectory), 'subtask')} without a trajectory: {', '.join(no_trajectory[:5])}")
-    missing_maps = sorted({s["map"]["src"] for s in data["subtasks"] if not s["map"]["exists"]})
-    if missing_maps and len(missing_maps) < len({s["episode_key"] for s in data["subtasks"]}):
-        notices.append(f"{_plural(len(missing_maps), 'episode map')} missing, e.g. {missing_maps[0]}")
     episodes = len({s["episode_key"] for s in data["subtasks"]})
+    missing_maps = sorted({s["map"]["src"] for s in data["subtasks"] if not s["map"]["exists"]})
+    if missing_maps:
+        notices.append(
+            f"{len(missing_maps)} of {_plural(episodes, 'episode')} have no map picture (eval.pictures=N draws "
+            f"the first N), e.g. {missing_maps[0]}"
+        )
     is_eqa = data["benchmark"] == "eqa"
     title = f"{str(summary.get('benchmark', data['benchmark'])).upper()} — {summary.get('agent', 'run')}"
     html = render_page(

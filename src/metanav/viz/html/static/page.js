@@ -354,6 +354,12 @@
     document.querySelectorAll("table.sortable").forEach(makeSortable);
     var form = document.getElementById("filters"), table = document.getElementById("subtask-table");
     if (form && table) {
+      // filters can come in the address too (a link that shows e.g. the failed image goals):
+      // report.html#goal_type=image&outcome=failure
+      location.hash.replace(/^#/, "").split("&").forEach(function (pair) {
+        var kv = pair.split("="), name = decodeURIComponent(kv[0] || "");
+        if (name && name !== "subtask" && form.elements[name]) { form.elements[name].value = decodeURIComponent(kv[1] || ""); }
+      });
       form.addEventListener("input", function () { applyFilters(form, table); });
       form.addEventListener("change", function () { applyFilters(form, table); });
       applyFilters(form, table);
