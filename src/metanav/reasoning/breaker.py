@@ -31,6 +31,7 @@ class CircuitBreaker:
         self.events: list[str] = []  # "opened after 3 consecutive failures (last: …); cool-down 30 s", "closed …"
         self.opened = 0  # times the circuit opened
         self.refused = 0  # requests refused while open
+        self.last_reason = ""  # the failure that last opened the circuit
 
     @property
     def is_open(self) -> bool:
@@ -69,6 +70,7 @@ class CircuitBreaker:
                 return False
             self._open_until = self._clock() + self.cooldown_s
             self.opened += 1
+            self.last_reason = reason
             self.events.append(
                 f"circuit opened after {self._consecutive} consecutive failed requests (last: {reason}); "
                 f"requests fail fast for {self.cooldown_s:g} s"

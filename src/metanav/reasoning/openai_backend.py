@@ -282,8 +282,9 @@ class OpenAIBackend:
             self._check_budget()
             if not self.breaker.allow():
                 raise TransportError(
-                    f"{kind}: circuit open after repeated failures of {self.endpoint} (last: {last}); "
-                    f"failing fast for {self.breaker.seconds_left():.0f} s more", sent)
+                    f"{kind}: circuit open ({self.endpoint} failed {self.breaker.threshold} requests in a row, "
+                    f"last: {self.breaker.last_reason}); not sent, failing fast for "
+                    f"{self.breaker.seconds_left():.0f} s more", sent)
             left = deadline - self._clock()
             if left <= 0:
                 raise TransportError(f"{kind}: call time budget spent after {sent} requests (last: {last})", sent)
