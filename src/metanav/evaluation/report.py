@@ -14,6 +14,7 @@ from typing import Any
 from metanav.evaluation import rundir
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.summary import CALL_KEYS, summarize
+from metanav.evaluation.wording import plural
 
 LATENCY_LABELS = {
     "projection": "Point cloud projection (D1)",
@@ -117,11 +118,6 @@ def conventions_line(s: dict[str, Any]) -> str:
     scored = "; ".join(parts) if parts else "–"
     return (f"**Protocol `{s.get('protocol', 'paper')}` · motion `{s.get('motion', 'shortest-path')}` · "
             f"split `{s.get('split', 'development')}`** — {scored}")
-
-
-def plural(n: int, word: str, many: str | None = None) -> str:
-    """``1 episode``, ``2 episodes`` (``many`` for irregular plurals)."""
-    return f"{n} {word if n == 1 else (many or word + 's')}"
 
 
 def _cell(text: Any, limit: int = 80) -> str:

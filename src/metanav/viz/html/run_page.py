@@ -21,6 +21,7 @@ from typing import Any
 
 from metanav.evaluation import rundir
 from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.wording import plural
 from metanav.viz import files
 from metanav.viz.html.render import render_page
 
@@ -286,10 +287,6 @@ def _facts(summary: dict[str, Any]) -> list[tuple[str, str]]:
     return facts
 
 
-def _plural(n: int, word: str) -> str:
-    return f"{n} {word}" + ("" if n == 1 else "s")
-
-
 def build_run_data(out_dir: Path, summary: dict[str, Any], records: Sequence[SubtaskRecord]) -> dict[str, Any]:
     records = sorted(records, key=lambda r: (r.episode_index, r.subtask_index))
     offsets = _episode_offsets(records)
@@ -306,12 +303,12 @@ def write_run_page(
     notices = list(problems)
     no_trajectory = [s["id"] for s in data["subtasks"] if not s["trajectory"]]
     if no_trajectory:
-        notices.append(f"{_plural(len(no_trajectory), 'subtask')} without a trajectory: {', '.join(no_trajectory[:5])}")
+        notices.append(f"{plural(len(no_trajectory), 'subtask')} without a trajectory: {', '.join(no_trajectory[:5])}")
     episodes = len({s["episode_key"] for s in data["subtasks"]})
     missing_maps = sorted({s["map"]["src"] for s in data["subtasks"] if not s["map"]["exists"]})
     if missing_maps:
         notices.append(
-            f"{len(missing_maps)} of {_plural(episodes, 'episode')} have no map picture (eval.pictures=N draws "
+            f"{len(missing_maps)} of {plural(episodes, 'episode')} have no map picture (eval.pictures=N draws "
             f"the first N), e.g. {missing_maps[0]}"
         )
     is_eqa = data["benchmark"] == "eqa"
@@ -322,7 +319,7 @@ def write_run_page(
         facts=_facts(summary),
         tables=_rows(summary),
         summary=summary,
-        counts=f"{_plural(episodes, 'episode')}, {_plural(len(data['subtasks']), 'subtask')}",
+        counts=f"{plural(episodes, 'episode')}, {plural(len(data['subtasks']), 'subtask')}",
         is_eqa=is_eqa,
         subtasks=data["subtasks"],
         goal_types=sorted({s["goal_type"] for s in data["subtasks"]}),
