@@ -20,6 +20,7 @@ VARIANTS: tuple[str, ...] = (
     "stepwise-vlm",
     "nearest-frontier",
     "random-frontier",
+    "blind",
 )
 
 
@@ -39,6 +40,10 @@ def build_agent(config: Any, perception: Any, reasoning: Any, spatial_memory: An
     for method in ("score_frontiers", "check_target", "reflect", "summarize", "answer"):
         if not callable(getattr(reasoning, method, None)):
             raise TypeError(f"reasoning backend {type(reasoning).__name__} lacks {method}()")
+    if config.agent.name == "blind":  # OpenEQA's blind baseline: the question alone, zero steps
+        from metanav.agent.blind import BlindAgent
+
+        return BlindAgent(config, reasoning)
     return MetaNavAgent(config, perception, reasoning, spatial_memory)
 
 

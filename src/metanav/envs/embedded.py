@@ -27,6 +27,7 @@ from metanav.sim.episodes import make_episodes as make_embedded_episodes
 from metanav.sim.export import export_scene
 from metanav.sim.goals import render_image_goal
 from metanav.sim.house import seed_from_scene_id
+from metanav.sim.vocabulary import category_names
 from metanav.sim.world import World, world_for_config
 from metanav.types import (
     Action,
@@ -40,7 +41,16 @@ from metanav.types import (
     StepResult,
 )
 
-__all__ = ["EmbeddedEnv", "export_scene", "make_embedded_episodes", "view_offsets_deg", "write_scene_pictures"]
+__all__ = [
+    "EmbeddedEnv", "embedded_vocabulary", "export_scene", "make_embedded_episodes", "view_offsets_deg",
+    "write_scene_pictures",
+]
+
+
+def embedded_vocabulary() -> list[str]:
+    """The embedded benchmark's category set: every category its generator can place, in every house
+    alike (perception gets this, never the categories of the house being run)."""
+    return category_names()
 
 
 def view_offsets_deg(count: int, spacing_deg: float) -> list[float]:

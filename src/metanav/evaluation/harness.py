@@ -92,21 +92,26 @@ def load_episodes(config: MetaNavConfig) -> list[Episode]:
         from metanav.envs.embedded import make_embedded_episodes
 
         return list(make_embedded_episodes(e.benchmark, n, int(e.seed), config))[:n]
-    if e.benchmark == "goat":
+    return load_benchmark_files(str(e.benchmark), str(e.data))[:n]
+
+
+def load_benchmark_files(benchmark: str, data: str) -> list[Episode]:
+    """Every episode of the real benchmark files at ``data`` (all their scenes)."""
+    if benchmark == "goat":
         from metanav.benchmarks.goat import load_goat
 
-        episodes = load_goat(e.data)
-    elif e.benchmark == "ovon":
+        episodes = load_goat(data)
+    elif benchmark == "ovon":
         from metanav.benchmarks.ovon import load_ovon
 
-        episodes = load_ovon(e.data)
+        episodes = load_ovon(data)
     else:
         from metanav.benchmarks.aeqa import load_aeqa
 
-        episodes = load_aeqa(e.data)
+        episodes = load_aeqa(data)
     if not episodes:
-        raise ConfigError(f"no {e.benchmark} episodes found in {e.data}")
-    return list(episodes)[:n]
+        raise ConfigError(f"no {benchmark} episodes found in {data}")
+    return list(episodes)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -129,6 +134,9 @@ class DefaultFactory:
 
     def preflight(self, config: MetaNavConfig) -> None:
         """Fail before any episode runs when the chosen environment cannot be built here."""
+        from metanav.evaluation.vocabulary import benchmark_vocabulary
+
+        benchmark_vocabulary(config)  # a missing or empty vocabulary file fails here, once
         if env_kind(config) == "habitat":
             from metanav.envs.habitat import import_habitat_sim
 
@@ -168,7 +176,13 @@ class DefaultFactory:
         from metanav.agent import build_agent
         from metanav.perception import build_perception
 
-        perception = build_perception(config.perception, env.semantic_categories())
+        from metanav.evaluation.vocabulary import benchmark_vocabulary
+
+        # two channels: the semantic sensor's id -> category table (gt perception names ids with it)
+        # and the benchmark's fixed vocabulary (what any detection may be called; never the scene's)
+        perception = build_perception(
+            config.perception, sensor_categories=env.semantic_categories(), vocabulary=benchmark_vocabulary(config)
+        )
         return build_agent(config, perception, backend)
 
 
@@ -205,7 +219,10 @@ class EpisodeWorker:
         self.factory = factory
         self.env = factory.make_env(config)
         self.backend = factory.make_backend(config)
-        self.judge = backend_judge(self.backend)
+        # The EQA judge is a backend instance of its own: it never saw the episode the agent's backend
+        # answered (no shared cache, memory or prompt state). Built only where there is something to judge.
+        self.judge_backend = factory.make_backend(config) if str(config.eval.benchmark) == "eqa" else None
+        self.judge = backend_judge(self.judge_backend)
         from metanav.evaluation.version import code_fingerprint
 
         self.code_version = code_fingerprint()
@@ -248,7 +265,7 @@ class EpisodeWorker:
             write_episode_video(folder, stem, observer, [r.instruction for r in records], plan)
 
     def close(self) -> None:
-        for thing in (self.env, self.backend):
+        for thing in (self.env, self.backend, self.judge_backend):
             closer = getattr(thing, "close", None)
             if callable(closer):
                 closer()
@@ -394,4 +411,10 @@ def run_evaluation(
     records = sorted(
         (r for recs in finished.values() for r in recs), key=lambda r: (r.episode_index, r.subtask_index)
     )
-    return write_outputs(out, config, records, label or config.agent.name, episodes_version)
+    summary = write_outputs(out, config, records, label or config.agent.name, episodes_version)
+    if config.eval.benchmark == "eqa" and config.agent.name != "blind":  # OpenEQA's blind row beside it
+        from metanav.evaluation.blind import blind_llm_match
+
+        summary["blind_llm_match"] = blind_llm_match(config, episode_list, factory.make_backend)
+        rundir.write_json(out / rundir.SUMMARY_FILE, summary)
+    return summary
