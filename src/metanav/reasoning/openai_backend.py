@@ -1,17 +1,25 @@
 """The OpenAI-compatible backend: GPT-4o (the paper's VLM and LLM), vLLM, Ollama, llama.cpp server.
 
 One chat-completions request per logical call (frontier scoring is ONE batched prompt with the
-frontier views attached). Robustness, all bounded and recorded:
+frontier views attached). Robustness, all bounded and recorded (docs/reasoning.md "Robustness"):
 
-* transport — the ``openai`` client runs with ``max_retries=0``; this module retries 429 (honouring
-  ``Retry-After``), 5xx, 408/409, timeouts, dropped connections and unparseable bodies up to
-  ``max_retries`` times with exponential backoff and jitter; other 4xx (bad key, unknown model) are
-  not retried;
+* boundary — every answer is cleaned once on arrival (:mod:`~metanav.reasoning.sanitize`: invalid
+  Unicode, control characters, over-long strings and lists), before parsing, memory, prompts, the
+  cache or records see it; outgoing messages are made encodable by construction;
+* transport — the ``openai`` client runs with ``max_retries=0`` and hands over the raw body, which
+  :mod:`~metanav.reasoning.wire` classifies (200 error objects, unasked event streams, cut bodies);
+  only server faults are retried (429 honouring ``Retry-After``, 5xx, 408/409, time-outs, dropped
+  connections, bodies that are no completion), up to ``max_retries`` times with exponential backoff
+  and jitter; other 4xx are not retried; our-side errors fail the call at once;
+* breaker and time — :class:`~metanav.reasoning.breaker.CircuitBreaker` fails fast after
+  ``breaker_failures`` consecutive failed requests; :class:`~metanav.reasoning.time_budget.ModelTimeBudget`
+  caps model wall time per call and per episode; :meth:`OpenAIBackend.preflight` checks the endpoint
+  and model before the first episode;
 * content — answers are parsed by :mod:`metanav.reasoning.parsing`; an unusable answer is re-asked
   (``max_reasks``) with the parse error, then the kind's documented fallback is returned;
 * budget — ``max_calls`` HTTP requests / ``max_tokens`` tokens per backend (= per run); once spent,
   every further call falls back without a request;
-* cache — :class:`~metanav.reasoning.cache.ResponseCache` keyed by the full request.
+* cache — :class:`~metanav.reasoning.cache.ResponseCache` keyed by the endpoint and the full request.
 
 The API key is read from the environment variable named by ``api_key_env`` and is never stored in a
 repr, a log line or the cache.
