@@ -12,6 +12,8 @@ from metanav.perception.gt import GroundTruthPerception
 from metanav.types import CameraIntrinsics, Observation, Pose
 
 TABLE = {1: "chair", 2: "table", 3: "wall", 4: "bed", 5: "lamp"}
+# the benchmark vocabulary: more than this scene's table holds (confusions draw from it, not the table)
+VOCAB = ["chair", "table", "bed", "lamp", "sofa", "toilet", "wall"]
 
 
 def _obs(step: int = 0, view: int = 0) -> Observation:
@@ -40,7 +42,7 @@ def test_clean_detections_match_the_instances():
 
 
 def test_noise_is_deterministic_per_seed():
-    cfg = PerceptionConfig(miss_rate=0.3, confusion_rate=0.3, confidence_jitter=0.1, seed=7)
+    cfg = PerceptionConfig(miss_rate=0.3, confusion_rate=0.3, confidence_jitter=0.1, seed=7, vocabulary=VOCAB)
     a = GroundTruthPerception(TABLE, cfg)
     b = GroundTruthPerception(TABLE, cfg)
     runs_a = [[(d.category, d.confidence) for d in a.detect(_obs(s, v))] for s in range(20) for v in range(3)]
@@ -59,11 +61,24 @@ def test_noise_is_deterministic_per_seed():
 def test_extreme_noise_settings():
     none = GroundTruthPerception(TABLE, PerceptionConfig(miss_rate=1.0))
     assert none.detect(_obs()) == []
-    confused = GroundTruthPerception(TABLE, PerceptionConfig(confusion_rate=1.0))
-    dets = confused.detect(_obs())
+    confused = GroundTruthPerception(TABLE, PerceptionConfig(confusion_rate=1.0, vocabulary=VOCAB))
     truth = {400: "chair", 1000: "table"}
-    assert all(d.category != truth[int(d.mask.sum())] for d in dets)
-    assert all(d.category in {"chair", "table", "bed", "lamp"} for d in dets)
+    names = set()
+    for step in range(30):
+        dets = confused.detect(_obs(step))
+        assert all(d.category != truth[int(d.mask.sum())] for d in dets)
+        names |= {d.category for d in dets}
+    assert names <= set(VOCAB) - {"wall"}  # the vocabulary, less the structure categories
+    assert names & {"sofa", "toilet"}  # categories this scene's table does not hold are among them
+
+
+def test_confusion_needs_the_benchmark_vocabulary_not_the_scene_table():
+    with pytest.raises(ValueError, match="vocabulary"):
+        GroundTruthPerception(TABLE, PerceptionConfig(confusion_rate=0.2))
+    p = build_perception(PerceptionConfig(confusion_rate=0.2), sensor_categories=TABLE, vocabulary=["sofa", "bed"])
+    assert p.vocabulary == ["bed", "sofa"] and p.categories[1] == "chair"  # two channels, kept apart
+    with pytest.raises(ValueError, match="empty"):
+        build_perception(PerceptionConfig(), TABLE, vocabulary=[])
 
 
 def test_bad_input_and_settings():

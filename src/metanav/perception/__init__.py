@@ -7,13 +7,19 @@ Registry (``PerceptionConfig.backend``):
 * ``"yolo-world-sam"`` — ``metanav.perception.yolo_world_sam.YoloWorldSamPerception`` (team BENCH's
   file), imported only when asked for, so ``ultralytics`` stays an optional extra.
 
-``build_perception(config, categories)`` builds the configured one; ``register_backend`` adds more.
+``build_perception(config, sensor_categories, vocabulary)`` builds the configured one;
+``register_backend`` adds more. The two inputs are different channels: ``sensor_categories`` is the
+semantic sensor's instance-id → category table (ground-truth perception maps ids with it), and
+``vocabulary`` is the benchmark's fixed category list (the harness passes the embedded generator's
+whole list or the benchmark's own set, never the categories of the scene being run); it becomes
+``config.vocabulary`` of the backend — YOLO-World's prompts, the gt backend's confusion candidates.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from metanav.perception.base import Perception
 from metanav.perception.config import PerceptionConfig
@@ -45,8 +51,21 @@ def available_backends() -> list[str]:
     return sorted(_BACKENDS)
 
 
-def build_perception(config: PerceptionConfig, categories: dict[int, str] | None = None) -> Perception:
-    """The backend named by ``config.backend``; unknown names raise ``ValueError`` listing the known."""
+def build_perception(
+    config: PerceptionConfig,
+    sensor_categories: dict[int, str] | None = None,
+    vocabulary: Sequence[str] | None = None,
+) -> Perception:
+    """The backend named by ``config.backend``; unknown names raise ``ValueError`` listing the known.
+
+    ``sensor_categories``: the semantic sensor's id → category table (gt only needs it);
+    ``vocabulary``: the benchmark vocabulary, replacing ``config.vocabulary`` when given.
+    """
+    if vocabulary is not None:
+        names = [str(v) for v in vocabulary if str(v).strip()]
+        if not names:
+            raise ValueError("the benchmark vocabulary given to perception is empty")
+        config = dataclasses.replace(config, vocabulary=names)
     name = _ALIASES.get(config.backend, config.backend)
     entry = _BACKENDS.get(name)
     if entry is None:
@@ -63,7 +82,7 @@ def build_perception(config: PerceptionConfig, categories: dict[int, str] | None
         factory: Factory = getattr(module, cls_name)
     else:
         factory = entry
-    return factory(config, categories)
+    return factory(config, sensor_categories)
 
 
 __all__ = ["Perception", "PerceptionConfig", "available_backends", "build_perception", "register_backend"]

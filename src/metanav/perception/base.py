@@ -5,9 +5,9 @@ mask of the image's size). The map lifts them to 3D itself, so backends never to
 
 Backends are registered by name in :mod:`metanav.perception` and are constructed as
 ``Backend(config: PerceptionConfig, categories: dict[int, str] | None)``: ``categories`` is the
-semantic sensor's instance-id → category table (``Environment.semantic_categories()``); the gt
-backend needs it, open-vocabulary backends may take their vocabulary from its values when
-``config.vocabulary`` is empty.
+semantic sensor's instance-id → category table (``Environment.semantic_categories()``), which the gt
+backend maps instance ids with; the categories a backend may *name* are the benchmark vocabulary in
+``config.vocabulary`` (filled by the harness, never from the scene being run).
 """
 
 from __future__ import annotations

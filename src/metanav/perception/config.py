@@ -11,7 +11,7 @@ class PerceptionConfig:
     seed: int = 0  # noise seed of the gt backend: the same seed gives the same detections
     # --- gt backend noise (all 0 = perfect perception, like Habitat's semantic sensor) -------------
     miss_rate: float = 0.0  # probability an instance visible in a view is not reported
-    confusion_rate: float = 0.0  # probability a reported instance gets another category of the table
+    confusion_rate: float = 0.0  # probability a reported instance gets another category of the vocabulary
     confidence: float = 0.9  # reported confidence of a gt detection before jitter
     confidence_jitter: float = 0.0  # std-dev of Gaussian jitter added to the confidence (clipped to [0.05, 1])
     # Masks smaller than this many pixels, or than this fraction of the image, are skipped: a real
@@ -23,6 +23,10 @@ class PerceptionConfig:
     # --- yolo-world-sam backend (team BENCH's perception/yolo_world_sam.py) ----------------------
     yolo_world_weights: str = ""  # path of the YOLO-World weights file (e.g. yolov8x-worldv2.pt)
     sam_weights: str = ""  # path of the SAM weights file (e.g. sam_l.pt)
-    vocabulary: list[str] = field(default_factory=list)  # open-vocabulary classes ([] = the category table's)
+    # The benchmark vocabulary: YOLO-World's classes and the gt backend's confusion candidates. [] = the
+    # harness fills in the benchmark's own list (embedded: the generator's whole category list; real
+    # files: every category they name), never the scene's; or give a file, one category per line.
+    vocabulary: list[str] = field(default_factory=list)
+    vocabulary_file: str = ""  # a text file of categories (one per line, '#' comments); missing/empty: error
     min_confidence: float = 0.25  # detections below this score are dropped
     device: str = "cpu"  # torch device for the models

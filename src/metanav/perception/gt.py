@@ -2,12 +2,19 @@
 
 This is what Habitat's semantic sensor gives an agent (and what 3D-Mem's ground-truth setting uses):
 per-pixel instance ids of one view and a table ``{instance_id: category}``. It reads
-``Observation.semantic`` only — never the scene. Optional noise makes it behave like a detector,
+``Observation.semantic`` only — never the scene. Two separate inputs, not to be mixed up:
+
+* the **sensor's id → category table** (``categories``, like Habitat's semantic annotations): how an
+  instance id in the semantic image is named — the ground truth this detector reports;
+* the **benchmark vocabulary** (``config.vocabulary``, filled by the harness with the benchmark's whole
+  category list, never from the scene being run): the categories a *wrong* detection is drawn from.
+
+Optional noise makes it behave like a detector,
 deterministically for a seed (the draw for an instance depends only on seed, step, view and id, so
 it does not change with the order of calls):
 
 * ``miss_rate`` — a visible instance is not reported;
-* ``confusion_rate`` — it is reported with another category of the table;
+* ``confusion_rate`` — it is reported with another category of the benchmark vocabulary;
 * ``confidence_jitter`` — Gaussian jitter on ``confidence``.
 
 Masks smaller than ``min_mask_pixels`` / ``min_mask_fraction`` of the image are skipped (a detector
@@ -41,8 +48,15 @@ class GroundTruthPerception:
         if cfg.confidence_jitter < 0:
             raise ValueError(f"perception.confidence_jitter must be >= 0, got {cfg.confidence_jitter}")
         ignore = {c.lower() for c in cfg.ignore_categories}
+        # the semantic sensor's table: names the instance ids in Observation.semantic
         self.categories = {int(k): str(v) for k, v in categories.items() if str(v).lower() not in ignore and int(k) > 0}
-        self.vocabulary = sorted(set(self.categories.values()))
+        # the benchmark vocabulary: what a confused detection may be called (never the scene's table)
+        self.vocabulary = sorted({str(c) for c in cfg.vocabulary if str(c).lower() not in ignore})
+        if float(cfg.confusion_rate) > 0 and not self.vocabulary:
+            raise ValueError(
+                "gt perception's confusion noise draws from the benchmark vocabulary (perception.vocabulary); "
+                "none was given — the harness fills it, direct callers must pass it"
+            )
         self.seed = int(cfg.seed if seed is None else seed)
 
     def _rng(self, obs: Observation, instance_id: int) -> np.random.Generator:

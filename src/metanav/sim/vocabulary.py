@@ -130,3 +130,9 @@ def load_vocabulary() -> Vocabulary:
     )
     _check(vocab)
     return vocab
+
+
+def category_names() -> list[str]:
+    """Every object category the embedded generator can place, sorted: the embedded benchmark's fixed
+    vocabulary (the same for every house, like a real benchmark's category set)."""
+    return sorted(load_vocabulary().categories)

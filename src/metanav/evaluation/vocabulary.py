@@ -1,0 +1,106 @@
+"""The benchmark vocabulary perception is given: fixed per benchmark, never taken from the scene being run.
+
+A real detector is prompted with a benchmark's category set, not with the objects of the house it
+stands in; the same goes for the categories a noisy ground-truth detector confuses a detection with.
+Where the list comes from (first that applies):
+
+1. ``perception.vocabulary_file``: a text file, one category per line (``#`` starts a comment); a
+   missing or empty file is an error;
+2. ``perception.vocabulary``: a list given in the config;
+3. the embedded benchmark (no ``eval.data``): every category its generator can place (77);
+4. real benchmark files: every category the files name (subtask and goal categories and their
+   children) across *all* their scenes. Files of a single scene would name only that scene's objects,
+   so they are refused: give a vocabulary file then.
+
+This is a different channel from the semantic sensor's id → category table
+(``Environment.semantic_categories()``), which ground-truth perception still uses to name instance ids.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from metanav.config import ConfigError
+from metanav.types import Episode
+
+
+def read_vocabulary_file(path: str | Path) -> list[str]:
+    """Categories of a vocabulary file (one per line, blank lines and ``#`` comments skipped, duplicates
+    dropped, order kept); ``ConfigError`` naming the file when it is missing, unreadable or empty."""
+    p = Path(path).expanduser()
+    if not p.is_file():
+        raise ConfigError(f"perception.vocabulary_file {str(path)!r} does not exist (give a text file, one category per line)")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"perception.vocabulary_file {str(path)!r} cannot be read: {exc}") from exc
+    names: list[str] = []
+    for line in text.splitlines():
+        name = line.split("#", 1)[0].strip()
+        if name and name not in names:
+            names.append(name)
+    if not names:
+        raise ConfigError(f"perception.vocabulary_file {str(path)!r} names no category (one category per line)")
+    return names
+
+
+def categories_of_episodes(episodes: Sequence[Episode]) -> list[str]:
+    """Every category real benchmark episodes name: subtask categories, goal instances and children."""
+    names: set[str] = set()
+    for ep in episodes:
+        for sub in ep.subtasks:
+            if sub.category:
+                names.add(str(sub.category))
+            for goal in sub.goals:
+                if goal.category:
+                    names.add(str(goal.category))
+                names.update(str(c) for c in getattr(goal, "children_categories", []) or [])
+    return sorted(names)
+
+
+def benchmark_vocabulary(config: Any) -> list[str]:
+    """The vocabulary for a run (see the module docstring); files are read once per process."""
+    p = config.perception
+    if str(p.vocabulary_file):
+        return list(_file_vocabulary(str(p.vocabulary_file)))
+    if list(p.vocabulary):
+        return [str(v) for v in p.vocabulary]
+    if not str(config.eval.data):
+        from metanav.envs.embedded import embedded_vocabulary
+
+        return embedded_vocabulary()
+    return list(_real_data_vocabulary(str(config.eval.benchmark), str(config.eval.data)))
+
+
+@lru_cache(maxsize=8)
+def _file_vocabulary(path: str) -> tuple[str, ...]:
+    return tuple(read_vocabulary_file(path))
+
+
+@lru_cache(maxsize=4)
+def _real_data_vocabulary(benchmark: str, data: str) -> tuple[str, ...]:
+    from metanav.evaluation.harness import load_benchmark_files
+
+    episodes = load_benchmark_files(benchmark, data)
+    scenes = {ep.scene_id for ep in episodes}
+    if len(scenes) < 2:
+        raise ConfigError(
+            f"eval.data {data!r} holds {len(scenes)} scene(s): its categories would be that scene's own "
+            "objects; give the benchmark's category set with perception.vocabulary_file=<file>"
+        )
+    return tuple(categories_of_episodes(episodes))
+
+
+def describe_vocabulary(config: Any) -> str:
+    """Where the run's vocabulary comes from, for the summary."""
+    p = config.perception
+    if str(p.vocabulary_file):
+        return f"file {p.vocabulary_file}"
+    if list(p.vocabulary):
+        return f"config list ({len(p.vocabulary)} categories)"
+    if not str(config.eval.data):
+        return "embedded generator's category list"
+    return "categories named by the benchmark files"
