@@ -15,6 +15,7 @@ import argparse
 import errno
 import importlib
 import sys
+import textwrap
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from types import ModuleType
@@ -89,7 +90,9 @@ def _add_debug(parser: argparse.ArgumentParser, default: object) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="metanav", description=DESCRIPTION, epilog=EPILOG, formatter_class=HelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="metanav", description=textwrap.fill(DESCRIPTION, 100), epilog=EPILOG, formatter_class=HelpFormatter
+    )
     parser.add_argument("--version", action=_VersionAction)
     _add_debug(parser, False)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

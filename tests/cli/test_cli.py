@@ -7,7 +7,7 @@ import evalfakes as F
 import pytest
 
 from metanav.cli import main
-from metanav.config import load_config
+from metanav.config import from_yaml, load_config
 from metanav.evaluation.harness import run_evaluation
 
 
@@ -97,3 +97,84 @@ def test_openai_without_key_fails_before_any_episode(capsys, tmp_path, monkeypat
                       "--out", str(tmp_path / "oa"))
     assert rc == 2 and "OPENAI_API_KEY" in err
     assert not (tmp_path / "oa").exists()
+
+
+# ----------------------------------------------------------------------------------------------
+# The command line feels like the field's tools (issue 14)
+# ----------------------------------------------------------------------------------------------
+
+
+def test_top_level_help_and_version(capsys):
+    rc, out, _ = _run(capsys, "--help")
+    assert rc == 0 and "training-free vision-language navigation agent" in out and "metanav demo" in out
+    rc, out, _ = _run(capsys, "--version")
+    assert rc == 0 and out.startswith("metanav ") and "code " in out
+
+
+def test_every_subcommand_help_shows_defaults_and_an_example(capsys):
+    from metanav.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for name in sub.choices:
+        rc, out, _ = _run(capsys, name, "--help")
+        assert rc == 0, name
+        assert "example:\n  metanav " + name in out, f"{name} --help has no example"
+        for action in sub.choices[name]._actions:
+            if action.option_strings and action.default not in (None, False, "==SUPPRESS==") and action.help:
+                assert "default" in action.help, f"{name} {action.option_strings[0]} does not show its default"
+    rc, out, _ = _run(capsys, "eval", "--help")
+    assert "(default: 10)" in out and "(default: goat)" in out and "(default: fast)" in out
+
+
+def test_print_config_prints_the_resolved_config(capsys, tmp_path):
+    rc, out, _ = _run(capsys, "eval", "--print-config", "--episodes", "3", "--out", str(tmp_path / "x"), "planner.alpha=0.25")
+    assert rc == 0 and "alpha: 0.25" in out and "episodes: 3" in out
+    config = from_yaml(out)
+    assert config.planner.alpha == 0.25
+    rc, out, _ = _run(capsys, "ablate", "--print-config", "--variants", "metanav,no-reflection")
+    assert rc == 0 and "# no-reflection" in out and out.count("planner:") == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_dry_run_checks_everything_and_writes_nothing(capsys, tmp_path):
+    out_dir = tmp_path / "run"
+    rc, out, err = _run(capsys, "eval", "--dry-run", "--episodes", "2", "--out", str(out_dir), "sim.max_rooms=5")
+    assert rc == 0, err
+    assert "would run 2 episodes of 2 on goat" in out and str(out_dir) in out and "a new run" in out
+    assert not out_dir.exists()
+    rc, _, err = _run(capsys, "eval", "--dry-run", "--data", str(tmp_path / "nowhere"), "--out", str(out_dir))
+    assert rc == 2 and "does not exist" in err
+    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
+    run_evaluation(load_config("fast", "metanav", [*flags, "eval.episodes=2"]), out_dir,
+                   episodes=F.make_goat_episodes(2), factory=F.FakeFactory())
+    rc, _, err = _run(capsys, "eval", "--dry-run", "--episodes", "2", "--out", str(out_dir), "planner.alpha=0.3")
+    assert rc == 2 and "different config" in err
+
+
+@pytest.mark.parametrize(("override", "words"), [
+    ("sensor.width=abc", "sensor.width takes a whole number (e.g. 3), not 'abc'"),
+    ("planner.alpha=fast", "planner.alpha takes a number (e.g. 0.5), not 'fast'"),
+    ("eval.progress=maybe", "eval.progress takes true or false, not 'maybe'"),
+    ("planner.alpah=1", "there is no setting planner.alpah; did you mean planner.alpha?"),
+    ("planner=3", "planner is a section, not a single value"),
+    ("qqq.x=1", "there is no setting qqq; the top level has: preset, sensor"),
+])
+def test_override_errors_in_plain_words(capsys, tmp_path, override, words):
+    rc, _, err = _run(capsys, "eval", "--out", str(tmp_path / "x"), override)
+    assert rc == 2 and f"override {override}: {words}" in err
+    for internal in ("full_key", "object_type", "reference_type", "ListConfig", "Integer"):
+        assert internal not in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_one_episode_reads_right(tmp_path):
+    from metanav.evaluation.experiments import write_combined
+
+    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
+    summary = run_evaluation(load_config("fast", "metanav", [*flags, "eval.episodes=1"]), tmp_path / "r",
+                             episodes=F.make_goat_episodes(1), factory=F.FakeFactory())
+    write_combined(tmp_path / "c", "one", [("a", summary)], "configuration")
+    text = (tmp_path / "c" / "report.md").read_text()
+    assert "Each row: 1 episode (" in text
+    assert "1 episodes" not in text and "1 episodes" not in (tmp_path / "r" / "report.md").read_text()

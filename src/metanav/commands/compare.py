@@ -17,6 +17,7 @@ from typing import Any
 
 NAME = "compare"
 HELP = "compare finished runs (or the runs of an ablate / sweep folder): side by side and paired against the first"
+EXAMPLE = "metanav compare outputs/ablate/goat --out outputs/compare/ablate"
 
 # summary key -> how it is read; runs that differ in any of these are not comparable
 CHECKED_SETTINGS = ("seed", "protocol", "motion", "max_steps", "sensor", "data")
