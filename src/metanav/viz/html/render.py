@@ -43,7 +43,7 @@ def packed_json(data: Any) -> Markup:
     """``data`` as gzip-compressed JSON in base64 (about a quarter of the JSON's size); the page's
     script unpacks it with the browser's DecompressionStream."""
     text = json.dumps(data, separators=(",", ":"), allow_nan=False, ensure_ascii=False).encode("utf-8")
-    return Markup(base64.b64encode(gzip.compress(text, compresslevel=9, mtime=0)).decode("ascii"))
+    return Markup(base64.b64encode(gzip.compress(text, compresslevel=6, mtime=0)).decode("ascii"))
 
 
 def render_page(template: str, **context: Any) -> str:

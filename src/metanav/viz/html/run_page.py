@@ -122,9 +122,6 @@ def _episode_offsets(records: Sequence[SubtaskRecord]) -> dict[tuple[str, int], 
     return offsets
 
 
-TERMS = ("s_sem", "c_geo", "p_ep", "U", "dist_m")
-
-
 def pack_decision(entry: dict[str, Any]) -> dict[str, Any]:
     """A record's decision in the page's packed form (a third of the size for 100 episodes).
 
@@ -134,23 +131,22 @@ def pack_decision(entry: dict[str, Any]) -> dict[str, Any]:
     """
     if not isinstance(entry, dict) or "scores" not in entry:
         return entry
-    out = {k: v for k, v in entry.items() if k not in ("scores", "frontier_xz")}
+    out = {k: v for k, v in entry.items() if k != "scores" and k != "frontier_xz"}
     scores = entry.get("scores") or {}
     where = entry.get("frontier_xz") or {}
     cand = []
     for fid, terms in scores.items():
-        xz = where.get(str(fid)) or [None, None]
-        cand.append([_int_or_str(fid), *(terms.get(t) if isinstance(terms, dict) else None for t in TERMS), *xz[:2]])
+        x, z = (where.get(fid) or (None, None))[:2]
+        get = terms.get if isinstance(terms, dict) else {}.get
+        cand.append([_int_or_str(fid), get("s_sem"), get("c_geo"), get("p_ep"), get("U"), get("dist_m"), x, z])
     out["cand"] = cand
-    out["others"] = [[_int_or_str(fid), *xz[:2]] for fid, xz in where.items() if str(fid) not in scores]
+    out["others"] = [[_int_or_str(fid), xz[0], xz[1]] for fid, xz in where.items() if fid not in scores and len(xz) >= 2]
     return out
 
 
 def _int_or_str(value: Any) -> Any:
-    try:
-        return int(value)
-    except (TypeError, ValueError):
-        return str(value)
+    text = str(value)
+    return int(text) if text.isdigit() else text
 
 
 def subtask_data(out_dir: Path, record: SubtaskRecord, offset: int) -> dict[str, Any]:
