@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -81,7 +82,54 @@ def _trajectory(records: Sequence[Any]) -> tuple[np.ndarray, list[int]]:
     return np.asarray(points, dtype=np.float64).reshape(-1, 3), starts
 
 
-def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: list[int]) -> None:
+@dataclass
+class Label:
+    """A text to place near a point (world x, z) without covering another label; ``priority``
+    orders who gets the free spot first (lower first)."""
+
+    x: float
+    z: float
+    text: str
+    color: str = "#222222"
+    priority: int = 5
+    bold: bool = False
+
+
+LABEL_FONT_PT = 7.0
+# Offsets tried around a mark, in points: right, left, above, below, then the diagonals.
+LABEL_OFFSETS = ((5, 3), (-5, 3), (0, 8), (0, -10), (6, -9), (-6, -9), (6, 10), (-6, 10))
+
+
+def place_labels(ax: Any, labels: Sequence[Label]) -> int:
+    """Draw ``labels`` where they overlap no earlier label; returns how many had no free place
+    (those are left out rather than drawn on top of another). Call after the limits are set."""
+    fig = ax.figure
+    ax.apply_aspect()
+    px_per_pt = fig.dpi / 72.0
+    taken: list[tuple[float, float, float, float]] = []
+    skipped = 0
+    for lab in sorted(labels, key=lambda item: item.priority):
+        cx, cy = ax.transData.transform((lab.x, lab.z))
+        w = 0.62 * LABEL_FONT_PT * px_per_pt * len(lab.text) + 3
+        h = LABEL_FONT_PT * px_per_pt * 1.25
+        for dx, dy in LABEL_OFFSETS:
+            ox, oy = dx * px_per_pt, dy * px_per_pt
+            x0 = cx + ox - (w if dx < 0 else (w / 2 if dx == 0 else 0))
+            y0 = cy + oy - h / 2
+            box = (x0, y0, x0 + w, y0 + h)
+            if all(box[2] < b[0] or box[0] > b[2] or box[3] < b[1] or box[1] > b[3] for b in taken):
+                taken.append(box)
+                ha = "right" if dx < 0 else ("center" if dx == 0 else "left")
+                ax.annotate(lab.text, (lab.x, lab.z), xytext=(dx, dy), textcoords="offset points", ha=ha, va="center",
+                            fontsize=LABEL_FONT_PT, color=lab.color, weight="bold" if lab.bold else "normal", zorder=9,
+                            bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "none", "alpha": 0.75})
+                break
+        else:
+            skipped += 1
+    return skipped
+
+
+def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: list[int]) -> list[Label]:
     if len(points) >= 2:
         xz = points[:, [0, 2]]
         segs = np.stack([xz[:-1], xz[1:]], axis=1)
@@ -93,9 +141,11 @@ def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: list[int]
     if len(points):
         ax.plot(points[0, 0], points[0, 2], "o", color="#2ca02c", ms=9, mec="k", zorder=7, label="start")
         ax.plot(points[-1, 0], points[-1, 2], "s", color="#ffbf00", ms=8, mec="k", zorder=7, label="end")
-        for k, s in enumerate(starts[1:], start=2):
-            ax.annotate(str(k), points[s, [0, 2]], fontsize=7, color="k", zorder=8,
-                        bbox=dict(boxstyle="circle,pad=0.15", fc="w", alpha=0.8))
+    labels = [Label(float(points[0, 0]), float(points[0, 2]), "start", "#1a6e1a", 1)] if len(points) else []
+    for k, s in enumerate(starts[1:], start=2):
+        ax.plot(points[s, 0], points[s, 2], "o", color="white", ms=6, mec="k", zorder=7)
+        labels.append(Label(float(points[s, 0]), float(points[s, 2]), f"subtask {k} starts", "#000000", 2))
+    return labels
 
 
 def _draw_map(ax: Any, snapshot: MapSnapshot | None, floor_plan: FloorPlan | None) -> None:
@@ -107,32 +157,40 @@ def _draw_map(ax: Any, snapshot: MapSnapshot | None, floor_plan: FloorPlan | Non
         ax.imshow(occupancy_rgba(occ, floor_plan is not None), extent=_extent(occ.shape, snapshot.origin_xz, snapshot.resolution_m), interpolation="nearest", zorder=1)
 
 
-def _draw_frontiers_objects(ax: Any, snapshot: MapSnapshot | None) -> None:
+def _draw_frontiers_objects(ax: Any, snapshot: MapSnapshot | None) -> list[Label]:
+    """Frontier boxes and centroids (labelled ``F<id>``) and the map's objects (coloured by
+    category; each category named once, at its first object)."""
     if snapshot is None:
-        return
+        return []
+    labels: list[Label] = []
     for f in snapshot.frontiers:
         lo, hi = np.asarray(f.extent_min), np.asarray(f.extent_max)
         ax.add_patch(Rectangle((lo[0], lo[2]), max(hi[0] - lo[0], 0.1), max(hi[2] - lo[2], 0.1),
                                fill=False, ec="#ff7f0e", lw=1.2, zorder=3))
         ax.plot(f.centroid[0], f.centroid[2], "+", color="#ff7f0e", ms=7, zorder=3)
-        ax.annotate(f"F{f.region_id}", (f.centroid[0], f.centroid[2]), fontsize=6, color="#b35900", zorder=3)
-    for k, obj in enumerate(snapshot.objects):
+        labels.append(Label(float(f.centroid[0]), float(f.centroid[2]), f"F{f.region_id}", "#b35900", 6))
+    named: set[str] = set()
+    for obj in snapshot.objects:
         c = obj.centroid
         ax.plot(c[0], c[2], "o", color=category_color(obj.category), ms=4.5, mec="k", mew=0.4, zorder=4)
-        if k < 40:
-            ax.annotate(obj.category, (c[0], c[2]), fontsize=5, xytext=(2, 2), textcoords="offset points", zorder=4)
+        if obj.category not in named:
+            named.add(obj.category)
+            labels.append(Label(float(c[0]), float(c[2]), obj.category, "#333333", 8))
+    return labels
 
 
-def _draw_goals(ax: Any, episode: Episode, records: Sequence[Any]) -> None:
+def _draw_goals(ax: Any, episode: Episode, records: Sequence[Any]) -> list[Label]:
+    labels: list[Label] = []
     for i, subtask in enumerate(episode.subtasks):
         for goal in subtask.goals:
             p = np.asarray(goal.position)
             ax.plot(p[0], p[2], "*", color="#d62728", ms=14, mec="k", mew=0.6, zorder=6)
-            if len(episode.subtasks) > 1:
-                ax.annotate(f"G{i + 1}", (p[0], p[2]), fontsize=7, color="#d62728", xytext=(4, -8), textcoords="offset points", zorder=6)
+            name = f"goal {i + 1}: {subtask.category}" if len(episode.subtasks) > 1 else f"goal: {subtask.category}"
+            labels.append(Label(float(p[0]), float(p[2]), name, "#a4161a", 0, bold=True))
             vps = np.asarray(goal.view_points, dtype=np.float64).reshape(-1, 3)
             if len(vps):
                 ax.plot(vps[:, 0], vps[:, 2], ".", color="#d62728", ms=2.5, alpha=0.6, zorder=2)
+    return labels
 
 
 def _draw_reflections(ax: Any, records: Sequence[Any], snapshot: MapSnapshot | None) -> None:
@@ -151,19 +209,26 @@ def _draw_reflections(ax: Any, records: Sequence[Any], snapshot: MapSnapshot | N
 
 
 def _legend(ax: Any) -> None:
+    """The legend in words, beside the map (no mark is left unexplained)."""
     from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     handles = [
-        Line2D([], [], marker="o", color="#2ca02c", ls="", mec="k", label="start"),
-        Line2D([], [], marker="s", color="#ffbf00", ls="", mec="k", label="end"),
-        Line2D([], [], marker="*", color="#d62728", ls="", ms=10, mec="k", label="goal"),
-        Line2D([], [], marker="+", color="#ff7f0e", ls="", label="frontier"),
-        Line2D([], [], marker="o", color="#888", ls="", ms=4, mec="k", label="map object"),
-        Line2D([], [], marker="^", color="#e377c2", ls="", mec="k", label="reflection"),
-        Line2D([], [], color="#d62728", ls="--", label="Avoid"),
-        Line2D([], [], color="#2ca02c", ls="-.", label="Try"),
+        Line2D([], [], marker="o", color="#2ca02c", ls="", mec="k", label="start of the episode"),
+        Line2D([], [], marker="o", color="white", ls="", mec="k", label="where a later subtask starts"),
+        Line2D([], [], marker="s", color="#ffbf00", ls="", mec="k", label="where the agent ended"),
+        Line2D([], [], color="#21918c", lw=2.4, label="path (colour = step, see bar)"),
+        Line2D([], [], marker="*", color="#d62728", ls="", ms=10, mec="k", label="goal object"),
+        Line2D([], [], marker=".", color="#d62728", ls="", label="goal view points (success area)"),
+        Line2D([], [], marker="+", color="#ff7f0e", ls="", label="frontier F<id> (box = its extent)"),
+        Line2D([], [], marker="o", color="#888", ls="", ms=4, mec="k", label="object in the agent's map"),
+        Line2D([], [], marker="^", color="#e377c2", ls="", mec="k", label="reflection fired here"),
+        Patch(fc=(0.84, 0.15, 0.16, 0.18), ec="#d62728", ls="--", label="Avoid region (reflection)"),
+        Line2D([], [], color="#2ca02c", ls="-.", label="Try frontier (reflection)"),
+        Patch(fc=(0.62, 0.80, 0.97), ec="none", label="free space the agent mapped"),
+        Patch(fc=(0.15, 0.15, 0.2), ec="none", label="obstacles the agent mapped"),
     ]
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.18, 1.0), fontsize=7, frameon=False)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.17, 1.0), fontsize=7.5, frameon=False)
 
 
 def _bounds(points: np.ndarray, snapshot: MapSnapshot | None, episode: Episode, floor_plan: FloorPlan | None) -> tuple[float, float, float, float]:
@@ -199,24 +264,26 @@ def draw_episode_map(
     if not records:
         raise ValueError(f"no records to draw for episode {episode.episode_id!r}")
     points, starts = _trajectory(records)
-    fig = Figure(figsize=(7.2, 6.0))
+    fig = Figure(figsize=(9.0, 6.4))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     _draw_map(ax, snapshot, floor_plan)
-    _draw_frontiers_objects(ax, snapshot)
-    _draw_goals(ax, episode, records)
+    labels = _draw_frontiers_objects(ax, snapshot)
+    labels += _draw_goals(ax, episode, records)
     _draw_reflections(ax, records, snapshot)
-    _draw_trajectory(ax, fig, points, starts)
+    labels += _draw_trajectory(ax, fig, points, starts)
     x0, x1, z0, z1 = _bounds(points, snapshot, episode, floor_plan)
     ax.set_xlim(x0, x1)
     ax.set_ylim(z1, z0)  # z grows downwards, like the map rows
     ax.set_aspect("equal")
+    place_labels(ax, labels)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("z (m)")
-    results = " ".join(
-        ("✓" if r.success else "✗" if r.success is not None else "·") + f"{r.goal_type[0]}" for r in records
+    results = ", ".join(
+        f"{r.subtask_index + 1} {r.goal_type}: " + ("reached" if r.success else "missed" if r.success is not None else "not scored")
+        for r in records
     )
-    ax.set_title(f"{episode.scene_id} · episode {episode.episode_id} · {results}", fontsize=9)
+    ax.set_title(f"{episode.scene_id} · episode {episode.episode_id}\nsubtasks: {results}", fontsize=9)
     _legend(ax)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
