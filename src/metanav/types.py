@@ -219,14 +219,19 @@ class Action:
     answer: str | None = None
     look_at: np.ndarray | None = None
     rationale: str = ""
+    # The polyline the agent planned for this step on its own map (world points after its position,
+    # ending at ``target``). Optional: ``env.motion=agent-path`` walks it and stops at the first
+    # collision; the default shortest-path motion ignores it (docs/conventions.md).
+    path: list[np.ndarray] | None = None
 
     @classmethod
-    def move(cls, target: Any, rationale: str = "", look_at: Any = None) -> Action:
+    def move(cls, target: Any, rationale: str = "", look_at: Any = None, path: Any = None) -> Action:
         return cls(
             ActionKind.MOVE,
             target=_vec3(target, "move target"),
             look_at=None if look_at is None else _vec3(look_at, "look_at"),
             rationale=rationale,
+            path=None if path is None else [_vec3(p, "path point") for p in path],
         )
 
     @classmethod

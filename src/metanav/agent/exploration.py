@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from metanav.agent.cycles import PlanningCycles
-from metanav.agent.geometry import PATH_TOLERANCE_M, next_waypoint, path_reaches
+from metanav.agent.geometry import PATH_TOLERANCE_M, next_waypoint, path_reaches, step_polyline
 from metanav.agent.subtask import Finish, StepState, SubtaskLog
 from metanav.planning.planner import FrontierPlanner
 from metanav.reasoning.base import FrontierScoringRequest, ReasoningBackend
@@ -89,7 +89,8 @@ class FrontierExplorer:
                 decision.rationale, decision.frontier_id, now.unknown_volume_m3,
             )
         waypoint = next_waypoint(position, path, float(self.config.sensor.max_step_m))
-        return Action.move(waypoint, rationale=decision.rationale, look_at=decision.look_at)
+        plan = step_polyline(position, path, float(self.config.sensor.max_step_m))
+        return Action.move(waypoint, rationale=decision.rationale, look_at=decision.look_at, path=plan)
 
     def _score_frontiers(self, frontiers: Sequence[FrontierRegion]) -> tuple[dict[int, float], str]:
         """The batched scoring call (ledger kind "navigation"), with P_prompt of Algorithm 1."""
@@ -128,16 +129,18 @@ class FrontierExplorer:
         step = float(self.config.sensor.max_step_m)
         goal = position + step * direction
         target = position.copy()
+        plan = None
         navmap = self._map.navmap
         if navmap.is_navigable(goal):
             path = navmap.plan_path(position, goal)
             if path_reaches(path, goal, PATH_TOLERANCE_M):
                 target = next_waypoint(position, path, step)
+                plan = step_polyline(position, path, step)
         look = position + 3.0 * direction
         why = f"no usable frontier ({self._no_frontier_steps}/{patience}): looking toward the largest unknown area"
         self._log.decision("explore", None, why, direction=[round(float(direction[0]), 3), round(float(direction[2]), 3)])
         self._cycles.open(now.t, position, "look around (no frontier)", why, None, now.unknown_volume_m3)
-        return Action.move(target, rationale=why, look_at=look)
+        return Action.move(target, rationale=why, look_at=look, path=plan)
 
     def _unknown_direction(self, position: np.ndarray) -> np.ndarray:
         """Unit floor direction of the 45° sector with the most unexplored cells within 5 m.

@@ -95,6 +95,26 @@ def walk_along(path: Sequence[np.ndarray], max_distance: float) -> np.ndarray:
     return pts[-1].copy()
 
 
+def step_polyline(position: np.ndarray, path: Sequence[np.ndarray], max_step_m: float) -> list[np.ndarray]:
+    """The part of the planned path one step walks: the points after the agent's exact position up to
+    :func:`next_waypoint` (≤ ``max_step_m`` of floor distance), heights the agent's. It travels in
+    ``Action.path`` so an environment can follow the agent's own plan (``env.motion=agent-path``)."""
+    pts = [np.asarray(position, dtype=np.float64)] + [np.asarray(p, dtype=np.float64) for p in path[1:]]
+    out: list[np.ndarray] = []
+    left = float(max_step_m)
+    for a, b in itertools.pairwise(pts):
+        seg = floor_distance(a, b)
+        if seg >= left and seg > 1e-9:
+            out.append(a + (b - a) * (left / seg))
+            break
+        out.append(b.copy())
+        left -= seg
+    out = out or [pts[0].copy()]
+    for p in out:
+        p[1] = position[1]
+    return out
+
+
 def next_waypoint(position: np.ndarray, path: Sequence[np.ndarray], max_step_m: float) -> np.ndarray:
     """≤ ``max_step_m`` along the planned path, from the agent's exact position (the path starts at
     its cell centre); the height stays the agent's."""

@@ -22,6 +22,7 @@ from metanav.agent.geometry import (
     floor_distance,
     line_of_sight,
     next_waypoint,
+    step_polyline,
     path_reaches,
     unexplored,
 )
@@ -143,9 +144,10 @@ class KnownTargetNavigator:
         if goal.stalled_steps > int(self.config.agent.approach_patience_steps):
             return self._give_up(now, obj, distance, f"no progress for {goal.stalled_steps} steps")
         waypoint = next_waypoint(position, path, float(self.config.sensor.max_step_m))
+        plan = step_polyline(position, path, float(self.config.sensor.max_step_m))
         self._cycles.open(now.t, position, f"approach {obj.category} {obj.object_id}", goal.reason, None,
                           now.unknown_volume_m3)
-        return Action.move(waypoint, rationale=f"approach {obj.category} {obj.object_id}", look_at=obj.centroid)
+        return Action.move(waypoint, rationale=f"approach {obj.category} {obj.object_id}", look_at=obj.centroid, path=plan)
 
     def _give_up(self, now: StepState, obj: MapObject, distance: float, why: str) -> Action | None:
         # Close enough to count is better than walking away from it.

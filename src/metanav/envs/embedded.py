@@ -7,7 +7,9 @@ instance ids with an id → category table. The house object itself never leaves
 One step follows the paper / 3D-Mem (DESIGN §2): ``observe`` takes ``views_per_step`` views
 ``view_spacing_deg`` apart around the heading (``initial_views`` at ``initial_view_spacing_deg`` on
 the first step); ``execute`` moves at most ``max_step_m`` along the true shortest path toward the
-target (snapped onto navigable space) and then faces ``action.look_at`` or the travel direction.
+target (snapped onto navigable space) and then faces ``action.look_at`` or the travel direction;
+with ``env.motion=agent-path`` it walks the agent's own planned polyline (``Action.path``) instead and
+stops at the first collision with the true geometry.
 
 This module is also the one door from the rest of the project to the simulator: the harness and the
 commands take the embedded benchmark's episodes, scene pictures and GLB export from here, so that
@@ -20,7 +22,7 @@ import math
 
 import numpy as np
 
-from metanav.envs.config import check_sensor
+from metanav.envs.config import check_motion, check_sensor
 from metanav.geometry import camera_to_world, yaw_towards
 from metanav.sim.demo_pictures import write_scene_pictures
 from metanav.sim.episodes import make_episodes as make_embedded_episodes
@@ -74,6 +76,7 @@ class EmbeddedEnv:
         self.config = config
         self.sensor = config.sensor
         self.intrinsics = check_sensor(self.sensor)
+        self.motion = check_motion(str(config.env.motion))  # shortest-path | agent-path (docs/conventions.md)
         self._world: World | None = None
         self._episode: Episode | None = None
         self._position = np.zeros(3)
@@ -146,7 +149,12 @@ class EmbeddedEnv:
             if action.target is None:
                 raise ValueError("a MOVE action needs a target")
             start = self._position.copy()
-            new_pos, moved, blocked = world.navmap.move_toward(start, action.target, float(self.sensor.max_step_m))
+            step = float(self.sensor.max_step_m)
+            if self.motion == "agent-path":  # the agent's own plan (a straight line without one), first collision stops it
+                plan = action.path if action.path else [np.asarray(action.target, dtype=np.float64)]
+                new_pos, moved, blocked = world.navmap.follow_path(start, plan, step)
+            else:  # the true shortest path toward the agent's waypoint (3D-Mem's placement)
+                new_pos, moved, blocked = world.navmap.move_toward(start, action.target, step)
             self._position = new_pos
             self.path_length_m += moved
             if action.look_at is not None and np.linalg.norm(np.asarray(action.look_at)[[0, 2]] - new_pos[[0, 2]]) > 1e-6:

@@ -301,3 +301,65 @@ class NavMap:
             break
         new_pos = np.array([current[0], position[1], current[2]])
         return new_pos, moved, blocked
+
+    # ---- following a given path (env.motion = agent-path) ------------------------------------------
+    def _first_blocked_fraction(self, a: np.ndarray, b: np.ndarray) -> float | None:
+        """Fraction of the floor segment a→b walked before it first enters a non-navigable cell (the
+        agent's body would touch an obstacle there); None when the whole segment is clear."""
+        ga = (np.asarray(a, float)[[0, 2]] - self.origin) / self.resolution
+        gb = (np.asarray(b, float)[[0, 2]] - self.origin) / self.resolution
+        d = gb - ga
+        ts = [np.array([0.0, 1.0])]
+        for axis in (0, 1):
+            if abs(d[axis]) > 1e-12:
+                lo, hi = sorted((ga[axis], gb[axis]))
+                lines = np.arange(np.ceil(lo), np.floor(hi) + 1)
+                ts.append((lines - ga[axis]) / d[axis])
+        t = np.unique(np.clip(np.concatenate(ts), 0.0, 1.0))
+        if len(t) < 2:
+            return None if self.is_navigable(np.array([a[0], 0.0, a[2]])) else 0.0
+        mids = (t[:-1] + t[1:]) / 2
+        pts = ga[None, :] + mids[:, None] * d[None, :]
+        cols = np.floor(pts[:, 0]).astype(int)
+        rows = np.floor(pts[:, 1]).astype(int)
+        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        ok = np.zeros(len(pts), dtype=bool)
+        ok[inside] = self.navigable[rows[inside], cols[inside]]
+        if ok.all():
+            return None
+        first = int(np.argmin(ok))  # index of the first cell piece that is not navigable
+        return float(t[first])
+
+    def follow_path(
+        self, position: np.ndarray, path: list[np.ndarray], max_distance: float
+    ) -> tuple[np.ndarray, float, bool]:
+        """Walk at most ``max_distance`` along the given polyline (the agent's own plan), starting at
+        ``position``, and stop at the first collision with the true geometry: just before the first
+        point where the path enters a non-navigable cell. Returns (new position, distance walked,
+        blocked) — ``blocked`` when a collision cut the walk short. Unlike :meth:`move_toward` the
+        route is not corrected: a path through a wall the agent's map missed ends at the wall."""
+        if not max_distance >= 0:
+            raise ValueError(f"max_distance must be >= 0, got {max_distance}")
+        position = np.asarray(position, dtype=np.float64).reshape(3)
+        pts = [position] + [np.asarray(p, dtype=np.float64).reshape(3) for p in path]
+        remaining = float(max_distance)
+        current = position.copy()
+        moved = 0.0
+        margin = 1e-3 * self.resolution  # stop this far short of the blocked cell's edge
+        for nxt in pts[1:]:
+            seg = float(np.hypot(*(nxt[[0, 2]] - current[[0, 2]])))
+            if seg <= 1e-12:
+                continue
+            frac_limit = min(1.0, remaining / seg)
+            blocked_at = self._first_blocked_fraction(current, nxt)
+            if blocked_at is not None and blocked_at <= frac_limit:
+                frac = max(blocked_at - margin / seg, 0.0)
+                moved += frac * seg
+                current = current + (nxt - current) * frac
+                return np.array([current[0], position[1], current[2]]), moved, True
+            current = current + (nxt - current) * frac_limit
+            moved += frac_limit * seg
+            remaining -= frac_limit * seg
+            if remaining <= 1e-12:
+                break
+        return np.array([current[0], position[1], current[2]]), moved, False
