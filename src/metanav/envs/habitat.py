@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from metanav.envs.config import SensorConfig, check_sensor
+from metanav.envs.config import SensorConfig, check_motion, check_sensor
 from metanav.envs.habitat_scenes import ScenePaths, resolve_scene
 from metanav.geometry import (
     camera_to_world,
@@ -268,6 +268,11 @@ class HabitatEnv:
         self.sensor: SensorConfig = config.sensor
         self.hcfg = config.habitat
         check_sensor(self.sensor)
+        if check_motion(str(config.env.motion)) != "shortest-path":
+            raise ValueError(
+                f"env.motion={config.env.motion} is implemented by the embedded environment only; "
+                "habitat-sim runs use shortest-path (the navmesh path toward the agent's waypoint)"
+            )
         if self.hcfg.semantic not in ("auto", "on", "off"):
             raise ValueError(f"habitat.semantic must be auto, on or off, got {self.hcfg.semantic!r}")
         self._sim: Any = None

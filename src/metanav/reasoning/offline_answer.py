@@ -70,7 +70,8 @@ LIT_MIN_SHARE = 0.05  # on: this share of the crop glows (lamp) or shows a lit s
 OPENING_MAX_VALUE = 0.07  # an opening's pixels are darker than this (HSV value)
 OPENING_MIN_SHARE = 0.12
 CONTENTS_MIN_BINS = 3  # full: at least this many distinct saturated hues (30° bins) ...
-CONTENTS_BIN_SHARE = 0.015  # ... each covering this share of the crop
+CONTENTS_BIN_SHARE = 0.01  # ... each covering this share of the crop ...
+CONTENTS_MIN_SATURATION, CONTENTS_MIN_VALUE = 0.45, 0.35  # ... counting pixels this colourful
 
 
 def _hsv(crop: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -102,7 +103,7 @@ def read_state(obj: MapObject, pair: tuple[str, str]) -> tuple[str | None, str]:
     if pair == ("open", "closed"):
         share = float((v < OPENING_MAX_VALUE).sum()) / n
         return ("open" if share >= OPENING_MIN_SHARE else "closed"), f"opening-dark pixels {share:.2f}"
-    bright = (s > 0.5) & (v > 0.45)
+    bright = (s > CONTENTS_MIN_SATURATION) & (v > CONTENTS_MIN_VALUE)
     counts = np.bincount((h[bright] // 30).astype(int) % 12, minlength=12) / n
     bins = int((counts >= CONTENTS_BIN_SHARE).sum())
     return ("full" if bins >= CONTENTS_MIN_BINS else "empty"), f"{bins} distinct saturated hues on it"
