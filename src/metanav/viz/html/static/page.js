@@ -331,8 +331,12 @@
     slider.addEventListener("input", function () { step(Number(slider.value)); });
     legend(document.getElementById("map-legend"));
     function fromHash() {
-      var m = /subtask=([^&]+)/.exec(location.hash);
+      var m = /subtask=([^&]+)/.exec(location.hash), k = /step=(\d+)/.exec(location.hash);
       if (m) { show(decodeURIComponent(m[1])); } else { close(); }
+      if (m && k && current) {  // report.html#subtask=…&step=12 opens that step
+        slider.value = Math.min(Number(k[1]), Number(slider.max));
+        step(Number(slider.value));
+      }
     }
     window.addEventListener("hashchange", fromHash);
     var table = document.getElementById("subtask-table");
