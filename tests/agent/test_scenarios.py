@@ -61,8 +61,9 @@ def trap_world(_builders):
 
 def test_dead_end_trap_greedy_oscillates_metanav_escapes(crafted_env, offline_backend_factory, trap_world) -> None:
     episode = _C.episode(trap_world, (1.5, 1.0), -np.pi / 2, ["bed"])
-    (full,), full_agent = _run(crafted_env, offline_backend_factory, trap_world, episode, "metanav", "agent.max_steps=40")
-    (greedy,), greedy_agent = _run(crafted_env, offline_backend_factory, trap_world, episode, "greedy-vlm", "agent.max_steps=34")
+    budget = "agent.max_steps=40"  # the same budget for both: the comparison is of the agents alone
+    (full,), full_agent = _run(crafted_env, offline_backend_factory, trap_world, episode, "metanav", budget)
+    (greedy,), greedy_agent = _run(crafted_env, offline_backend_factory, trap_world, episode, "greedy-vlm", budget)
     # greedy VLM ping-pongs between the two lure doorways and never reaches the bed
     assert greedy.success is False
     assert greedy.revisit_rate > 0.5 and greedy.oscillations >= 4
