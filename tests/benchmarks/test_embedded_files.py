@@ -21,7 +21,7 @@ FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "benchmarks"
 
 @pytest.mark.parametrize("benchmark", ["goat", "ovon", "eqa"])
 def test_written_embedded_episodes_load_like_the_generated_ones(benchmark: str, tmp_path: Path) -> None:
-    episodes_mod = pytest.importorskip("metanav.sim.episodes")
+    from metanav.sim import episodes as episodes_mod
     from metanav.config import load_config
 
     cfg = load_config("fast")

@@ -20,7 +20,7 @@ SEED = 3
 
 @pytest.fixture(scope="module")
 def sim_walk():
-    embedded = pytest.importorskip("metanav.envs.embedded")
+    from metanav.envs import embedded
     from metanav.sim.render import make_raycasting_scene
     from metanav.sim.world import world_for_config
 

@@ -32,7 +32,6 @@ def _deterministic_vlm(body: dict) -> str:
 
 
 def _run(config, cache_mode: str) -> tuple[list, list, dict]:
-    pytest.importorskip("metanav.envs.embedded")
     from metanav.agent import build_agent
     from metanav.envs.embedded import EmbeddedEnv
     from metanav.perception import build_perception

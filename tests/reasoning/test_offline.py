@@ -235,8 +235,9 @@ def test_ledger_counts_every_kind(kit):
 
 
 def _house_map(seed):
-    house_mod = pytest.importorskip("metanav.sim.house")
-    house = house_mod.generate_house(seed)
+    from metanav.sim.house import generate_house
+
+    house = generate_house(seed)
     vocab = house.vocabulary
     from metanav.types import MapObject
 
@@ -366,7 +367,6 @@ def test_simulator_goat_descriptions_pick_the_described_instance(backend):
     """GOAT description goals of SIM's episodes against a map holding every object, its mean colour
     darkened by a random shading factor (as rendered views give it): the target check picks the
     described instance (measured 26/27 on 12 episodes; 10/10 on these 6)."""
-    pytest.importorskip("metanav.sim.episodes")
     from metanav.config import load_config
     from metanav.sim.episodes import make_episodes
     from metanav.sim.house import generate_house, seed_from_scene_id
