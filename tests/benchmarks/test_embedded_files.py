@@ -21,8 +21,8 @@ FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "benchmarks"
 
 @pytest.mark.parametrize("benchmark", ["goat", "ovon", "eqa"])
 def test_written_embedded_episodes_load_like_the_generated_ones(benchmark: str, tmp_path: Path) -> None:
-    from metanav.sim import episodes as episodes_mod
     from metanav.config import load_config
+    from metanav.sim import episodes as episodes_mod
 
     cfg = load_config("fast")
     episodes_mod.write_benchmark(benchmark, 2, 3, cfg, tmp_path)
