@@ -24,6 +24,14 @@ _FIX = ("start the server, fix reasoning.base_url / $OPENAI_BASE_URL / reasoning
         "or pass --allow-offline-fallback (reasoning.allow_offline_fallback=true) to run on fallbacks")
 
 
+def _why(exc: openai.APIConnectionError) -> str:
+    """"connection refused" or the transport error's class name (never the request, never the key)."""
+    cause = exc.__cause__
+    if cause is not None and "refused" in str(cause).lower():
+        return "connection refused"
+    return type(cause).__name__ if cause is not None else "connection error"
+
+
 def _listed_models(client: Any, endpoint: str, timeout_s: float) -> set[str] | None:
     """The ids the endpoint lists under /models; None when it has no such listing."""
     try:
@@ -32,8 +40,7 @@ def _listed_models(client: Any, endpoint: str, timeout_s: float) -> set[str] | N
     except openai.APITimeoutError:
         raise ReasoningError(f"model endpoint {endpoint} did not answer within {timeout_s:g} s; {_FIX}") from None
     except openai.APIConnectionError as exc:
-        cause = type(exc.__cause__).__name__ if exc.__cause__ is not None else "connection error"
-        raise ReasoningError(f"model endpoint {endpoint} cannot be reached ({cause}); {_FIX}") from None
+        raise ReasoningError(f"model endpoint {endpoint} cannot be reached ({_why(exc)}); {_FIX}") from None
     except (openai.AuthenticationError, openai.PermissionDeniedError) as exc:
         raise ReasoningError(f"model endpoint {endpoint} refused the API key (HTTP {exc.status_code}); "
                              "set the variable named by reasoning.api_key_env") from None
@@ -54,8 +61,7 @@ def _tiny_request(client: Any, endpoint: str, model: str, timeout_s: float) -> N
     except openai.APITimeoutError:
         raise ReasoningError(f"model endpoint {endpoint} did not answer within {timeout_s:g} s; {_FIX}") from None
     except openai.APIConnectionError as exc:
-        cause = type(exc.__cause__).__name__ if exc.__cause__ is not None else "connection error"
-        raise ReasoningError(f"model endpoint {endpoint} cannot be reached ({cause}); {_FIX}") from None
+        raise ReasoningError(f"model endpoint {endpoint} cannot be reached ({_why(exc)}); {_FIX}") from None
     except openai.APIStatusError as exc:
         if exc.status_code in (400, 404, 422):
             raise ReasoningError(f"model {model!r} is unknown at {endpoint} (HTTP {exc.status_code}); {_FIX}") from None
