@@ -221,7 +221,7 @@ def paired_markdown(results: Sequence[dict[str, Any]], first_header: str = "conf
     if not results:
         return ""
     r0 = results[0]
-    level = int(round(100 * r0["ci_level"]))
+    level = round(100 * r0["ci_level"])
     return (
         f"Paired against **{r0['reference']}** on the same episodes: Δ = candidate − reference, "
         f"[{level}% paired bootstrap CI over episodes]; **shown** = the CI excludes 0.\n\n"
