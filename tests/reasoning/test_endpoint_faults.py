@@ -327,3 +327,12 @@ def test_cache_key_includes_the_endpoint(fake_server, dead_url, kit, tmp_path):
     assert res.status == "fallback" and not res.cached
     again = backend(fake_server.base_url + "/", **cache)  # the same endpoint, spelled with a slash
     assert again.score_frontiers(req).cached and fake_server.count == 1
+
+
+def test_allow_offline_fallback_flag_sets_the_key():
+    from metanav.cli import build_parser
+    from metanav.evaluation.cli_options import flag_overrides
+
+    args = build_parser().parse_args(["eval", "--allow-offline-fallback"])
+    assert "reasoning.allow_offline_fallback=true" in flag_overrides(args)
+    assert "reasoning.allow_offline_fallback=true" not in flag_overrides(build_parser().parse_args(["eval"]))
