@@ -16,6 +16,7 @@ import numpy as np
 
 from metanav.evaluation import metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.vocabulary import describe_vocabulary
 from metanav.evaluation.runner import MODEL_COMPONENTS
 from metanav.reasoning.health import fallback_warning
 
@@ -115,6 +116,7 @@ def run_settings(config: Any) -> dict[str, Any]:
         "requires_stop": bool(own.requires_stop),
         "max_steps": own.step_budget(int(config.agent.max_steps)),
         "data": str(config.eval.data) or "embedded",
+        "vocabulary": describe_vocabulary(config),
         "sensor": f"{int(s.width)}x{int(s.height)} hfov {float(s.hfov_deg):g}, {int(s.views_per_step)} views, "
                   f"≤ {float(s.max_step_m):g} m/step",
     }
