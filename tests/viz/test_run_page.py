@@ -190,3 +190,16 @@ def test_view_serves_the_folder_on_localhost(tmp_path):
         thread.join(timeout=10)
     with pytest.raises(ValueError, match="not a metanav run folder"):
         prepare_page(tmp_path)
+
+
+def test_failure_causes_table_and_filter_values(tmp_path):
+    run = tmp_path / "run"
+    summary = _fake_run(run, 2, give_up_after=2)  # stops after 2 steps: failed subtasks
+    html = (run / PAGE_FILE).read_text()
+    causes = {c: n for c, n in summary["failure_causes"]["overall"].items() if n}
+    assert causes, "the stand-in gave up, so some subtask failed for a reason"
+    assert "Why subtasks failed" in html
+    for cause, n in causes.items():
+        label = cause.replace("_", " ")
+        assert f"<td>{label}</td><td>{n}</td>" in html
+        assert f"<option>{label}</option>" in html  # the table can be filtered by it

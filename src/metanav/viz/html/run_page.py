@@ -184,7 +184,8 @@ def subtask_data(out_dir: Path, record: SubtaskRecord, offset: int) -> dict[str,
         "calls": int(sum(v for k, v in r.calls.items() if k != "judge")),
         "calls_by_kind": dict(r.calls),
         "reflection_count": len(r.reflections),
-        "failure_cause": str(cause) if cause else "",
+        "failure_cause": str(cause).replace("_", " ") if cause else "",
+        "failure_detail": getattr(r, "failure_detail", None) or {},
         "failures": list(r.failures)[:20],
         "question": r.question,
         "answer": r.answer,
@@ -238,21 +239,23 @@ def _rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
         [LATENCY_LABELS.get(k, k), ms(v), str(summary.get("latency_samples", {}).get(k, 0))]
         for k, v in summary.get("latency_ms", {}).items()
     ]
-    causes = []
-    raw = summary.get("failure_causes")
-    if isinstance(raw, dict):
-        for cause, value in raw.items():
-            if isinstance(value, dict):
-                detail = ", ".join(f"{k}: {v}" for k, v in value.items())
-                causes.append([str(cause), detail])
-            else:
-                causes.append([str(cause), str(value)])
-    elif isinstance(raw, list):
-        for entry in raw:
-            if isinstance(entry, dict):
-                causes.append([str(entry.get("cause", entry.get("name", "?"))),
-                               ", ".join(f"{k}: {v}" for k, v in entry.items() if k not in ("cause", "name"))])
-    return {"headline": headline, "goal_types": goal_types, "calls": calls, "latency": latency, "causes": causes}
+    cause_head, causes = _cause_rows(summary.get("failure_causes"))
+    return {"headline": headline, "goal_types": goal_types, "calls": calls, "latency": latency, "causes": causes,
+            "cause_head": cause_head}
+
+
+def _cause_rows(raw: Any) -> tuple[list[str], list[list[str]]]:
+    """The failure-cause table (``summary["failure_causes"]``: ``{"failed_subtasks", "overall":
+    {cause: n}, "per_goal_type": {type: {cause: n}}}``): a row per cause that occurred."""
+    if not isinstance(raw, dict) or not isinstance(raw.get("overall"), dict):
+        return [], []
+    per_type = raw.get("per_goal_type") if isinstance(raw.get("per_goal_type"), dict) else {}
+    head = ["failure cause", "failed subtasks", *[f"{t}" for t in per_type]]
+    rows = []
+    for cause, n in raw["overall"].items():
+        if n:
+            rows.append([str(cause).replace("_", " "), str(n), *[str(per_type[t].get(cause, 0)) for t in per_type]])
+    return head, rows
 
 
 def _facts(summary: dict[str, Any]) -> list[tuple[str, str]]:

@@ -311,6 +311,7 @@
         : ["Success: " + (s.success === null ? "not scored" : (s.success ? "yes" : "no")), "SPL: " + fmt(s.spl, 2), "Distance to goal at the end: " + fmt(s.distance_m, 2) + " m", "Shortest path: " + fmt(s.shortest_m, 2) + " m"];
       lines = lines.concat(["Path walked: " + fmt(s.path_m, 2) + " m in " + s.steps + " steps" + (s.stopped ? " (the agent stopped)" : " (step budget)"),
         "Model calls: " + s.calls, "Failure cause: " + (s.failure_cause || "–")]);
+      Object.keys(s.failure_detail || {}).forEach(function (k) { lines.push("  " + k.replace(/_/g, " ") + ": " + JSON.stringify(s.failure_detail[k])); });
       (s.failures || []).forEach(function (f) { lines.push("Recorded problem: " + f); });
       lines.forEach(function (l) { out.appendChild(el("p", null, l)); });
       step(0);
