@@ -156,7 +156,7 @@ class KnownTargetNavigator:
         self._log.fail(f"cannot reach localized {obj.category} {obj.object_id} ({why}); exploring again")
         self._given_up.add(int(obj.object_id))
         self.goal = None
-        self._log.decision("target", None, f"gave up {obj.category} {obj.object_id}: {why}")
+        self._log.decision("target", None, f"gave up {obj.category} {obj.object_id}: {why}", gave_up=int(obj.object_id))
         return None
 
     def _approach_path(self, position: np.ndarray, obj: MapObject) -> tuple[np.ndarray | None, list[np.ndarray] | None]:

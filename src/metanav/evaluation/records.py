@@ -69,6 +69,9 @@ class SubtaskRecord:
     # {"paper": {"success": bool, "spl": float}, "official": {...}}; success / spl above = the run's own.
     protocols: dict[str, dict[str, Any]] = field(default_factory=dict)
     code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.version)
+    # Why a failed navigation subtask failed (evaluation.failure_causes; None when it succeeded)
+    failure_cause: str | None = None
+    failure_detail: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         data = asdict(self)

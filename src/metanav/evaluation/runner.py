@@ -23,6 +23,7 @@ import numpy as np
 from metanav.agent.base import AgentReport, NavigationAgent
 from metanav.envs.base import Environment
 from metanav.evaluation import metrics, protocols
+from metanav.evaluation.failure_causes import FailureEvidence
 from metanav.evaluation.records import SubtaskRecord, compact_decisions
 from metanav.types import ActionKind, Episode, GoalType, Observation, Subtask
 
@@ -113,10 +114,11 @@ def run_episode(
         raise ValueError(f"agent.max_steps must be positive, got {config.agent.max_steps}")
     max_steps = protocols.run_protocol(config).step_budget(int(config.agent.max_steps))
     env.load_episode(episode)
+    evidence = FailureEvidence.for_env(env, config)  # harness-side: why a subtask failed
     records: list[SubtaskRecord] = []
     for i, subtask in enumerate(episode.subtasks):
         records.append(
-            _run_subtask(env, agent, episode, i, subtask, config, max_steps, episode_index, judge, observer)
+            _run_subtask(env, agent, episode, i, subtask, config, max_steps, episode_index, judge, observer, evidence)
         )
     return records
 
@@ -132,8 +134,10 @@ def _run_subtask(
     episode_index: int,
     judge: JudgeFn | None,
     observer: StepObserver | None,
+    evidence: FailureEvidence,
 ) -> SubtaskRecord:
     started = time.perf_counter()
+    evidence.start_subtask()
     instruction = env.instruction(i)
     agent.reset(instruction, new_episode=(i == 0))
     start = env.pose.position.copy()
@@ -146,7 +150,9 @@ def _run_subtask(
     answer: str | None = None
     n_reflections = 0
     while decisions < max_steps:
+        evidence.observe(observations)
         action = agent.act(observations)
+        evidence.after_act(agent)
         decisions += 1
         if observer is not None:
             observer.on_step(i, observations, agent, trajectory)
@@ -209,6 +215,7 @@ def _run_subtask(
         model_ms=_model_ms(report),
         protocols=scored,
     )
+    evidence.judge(record, subtask, agent)
     if subtask.goal_type == GoalType.QUESTION:
         _score_answer(record, subtask, episode, answer, judge)
     record.wall_s = time.perf_counter() - started

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from metanav.evaluation import metrics, protocols, seeds
+from metanav.evaluation import failure_causes, metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.vocabulary import describe_vocabulary
 from metanav.evaluation.runner import MODEL_COMPONENTS
@@ -217,6 +217,7 @@ def summarize(records: list[SubtaskRecord], config: Any, label: str) -> dict[str
                                              int(sum(r.fallback_answers for r in records)),
                                              float(config.reasoning.fallback_warn_share)),
         "failures": int(sum(len(r.failures) for r in records)),
+        "failure_causes": failure_causes.tally(records),  # cause -> failed subtasks, overall and per goal type
         "timing": _timing(episodes, records),
         "code_versions": sorted({r.code_version for r in records if r.code_version}),
         "protocol": protocols.run_protocol(config).name,
