@@ -134,3 +134,49 @@ def test_summary_per_goal_type_and_keys(config):
     assert s["headline"]["success_rate"]["episodes"] == 2 and s["headline"]["success_rate"]["n"] == 4
     assert set(s["calls_per_episode"]) >= {"navigation", "reflection", "summary", "total"}
     assert s["repaired_answers"] == 4
+
+
+def test_both_protocols_from_one_trajectory():
+    """paper: < 1 m at the end, stopped or not; official: < 0.25 m and only an explicit STOP (GOAT)."""
+    cfg = load_config("fast", "metanav", ["agent.max_steps=3"])
+    # 3 m straight ahead: the 3-step budget ends on the goal before the agent could STOP
+    (rec,) = run_episode(F.FakeEnv(), F.StandInAgent(), F.goat_episode(0, [(1.0, 4.0)]), cfg)
+    assert not rec.stopped and rec.distance_to_goal_m == pytest.approx(0.0)
+    assert rec.protocols == {"paper": {"success": True, "spl": 1.0}, "official": {"success": False, "spl": 0.0}}
+    # stopping 0.5 m short: inside the paper's 1 m, outside the official 0.25 m
+    cfg = load_config("fast", "metanav", [])
+    (rec,) = run_episode(F.FakeEnv(), F.StandInAgent(give_up_after=3), F.goat_episode(0, [(1.0, 4.5)]), cfg)
+    assert rec.stopped and rec.distance_to_goal_m == pytest.approx(0.5)
+    assert rec.protocols["paper"]["success"] and not rec.protocols["official"]["success"]
+    # the run's protocol decides the headline fields; the other is still recorded
+    official = load_config("fast", "metanav", ["eval.protocol=official"])
+    (rec,) = run_episode(F.FakeEnv(), F.StandInAgent(give_up_after=3), F.goat_episode(0, [(1.0, 4.5)]), official)
+    assert rec.success is False and rec.protocols["paper"]["success"] is True
+    # a stop on the goal succeeds under both, with the same SPL
+    (rec,) = run_episode(F.FakeEnv(), F.StandInAgent(), F.goat_episode(0, [(1.0, 4.0)]), official)
+    assert rec.stopped and rec.protocols["official"] == rec.protocols["paper"] == {"success": True, "spl": 1.0}
+
+
+def test_protocol_budgets_and_choices():
+    from metanav.evaluation.protocols import protocol_for, scored_protocols
+
+    assert protocol_for("official", "ovon").max_steps == 500 and protocol_for("official", "goat").max_steps is None
+    assert protocol_for("paper", "goat", radius_override_m=0.5).success_radius_m == 0.5
+    goat = load_config("fast", "metanav", [])
+    assert [p.name for p in scored_protocols(goat)] == ["paper", "official"]  # same budget: both
+    ovon = load_config("fast", "metanav", ["eval.benchmark=ovon"])
+    assert [p.name for p in scored_protocols(ovon)] == ["paper"]  # 50 vs 500 steps: only its own
+    with pytest.raises(ValueError, match="paper, official"):
+        protocol_for("3d-mem", "goat")
+
+
+def test_seed_split():
+    from metanav.evaluation.seeds import REPORT_SEEDS, refuse_tuning_on_report_seeds, split_of
+
+    assert split_of(load_config("fast", "metanav", ["eval.seed=1000"])) == "development"
+    report = load_config("fast", "metanav", [f"eval.seed={REPORT_SEEDS.start}"])
+    assert split_of(report) == "report"
+    assert split_of(load_config("fast", "metanav", [f"eval.seed={REPORT_SEEDS.stop}"])) == "development"
+    assert split_of(load_config("fast", "metanav", ["eval.data=/some/files"])) == "external"
+    with pytest.raises(ValueError, match="report seed"):
+        refuse_tuning_on_report_seeds(report, "sweep")
