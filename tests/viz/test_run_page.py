@@ -203,3 +203,26 @@ def test_failure_causes_table_and_filter_values(tmp_path):
         label = cause.replace("_", " ")
         assert f"<td>{label}</td><td>{n}</td>" in html
         assert f"<option>{label}</option>" in html  # the table can be filtered by it
+
+
+def test_ablation_folder_gets_a_comparison_page_with_deltas_and_maps(tmp_path, monkeypatch):
+    import metanav.evaluation.experiments as ex
+    from metanav.evaluation.experiments import run_many, write_combined
+    from metanav.evaluation.paired import report_paired
+
+    monkeypatch.setattr(ex, "load_episodes", lambda config: F.make_goat_episodes(2))
+
+    out = tmp_path / "ablate"
+    items = [(label, _fake_config("eval.pictures=-1"), out / label) for label in ("metanav", "no-reflection")]
+    episodes_factory = F.FakeFactory(detour=(9, 1))
+    summaries = run_many(items, factory=episodes_factory)
+    rows = list(zip(["full", "without reflection"], summaries))
+    write_combined(out, "Ablation (fake room)", rows, "variant")
+    assert (out / PAGE_FILE).is_file()  # written with the combined report, before the paired numbers
+    report_paired(out, [(label, folder) for (label, _), (_, _, folder) in zip(rows, items)])
+    html = (out / PAGE_FILE).read_text()
+    assert "Ablation (fake room)" in html and "(reference)" in html
+    delta_cells = re.findall(r'<td class="[^"]*">([^<]*)</td>', html.split('id="paired-table"')[1].split("</table>")[0])
+    assert any(re.match(r"[+-]\d+\.\d \[", c) for c in delta_cells), delta_cells  # Δ with its CI
+    assert 'href="metanav/report.html#subtask=' in html and 'href="no-reflection/report.html#subtask=' in html
+    assert html.count('class="side-map"') == 2 * len({r["episode_key"] for r in _records(out / "metanav")})

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from metanav.evaluation import rundir
+from metanav.viz import files
 from metanav.viz.html.render import render_page
 from metanav.viz.html.run_page import PAGE_FILE, read_records
 
@@ -48,7 +49,10 @@ def _episode_links(out_dir: Path, runs: Sequence[tuple[str, Path]]) -> list[dict
             row = rows.setdefault(r.episode_key, {"key": r.episode_key, "index": r.episode_index,
                                                   "episode_id": r.episode_id, "cells": {}})
             href = f"{rel}#subtask={_quote(r.episode_key + '#0')}"
-            cell = row["cells"].setdefault(label, {"done": 0, "scored": 0, "href": href})
+            stem = files.stem_for(r.episode_index, r.scene_id, r.episode_id)
+            picture = Path(folder) / rundir.PICTURES_DIR / files.map_name(stem)
+            map_src = Path(os.path.relpath(picture, out_dir)).as_posix() if picture.is_file() else None
+            cell = row["cells"].setdefault(label, {"done": 0, "scored": 0, "href": href, "map": map_src})
             cell["done"] += 1 if (r.success or (r.judge_mark or 0) >= 4) else 0
             cell["scored"] += 1
     return sorted(rows.values(), key=lambda r: r["index"])
