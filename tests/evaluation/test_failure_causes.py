@@ -10,7 +10,14 @@ from evalfakes import FakeEnv, StandInAgent, goat_episode
 
 from metanav.agent.base import AgentReport, MapSnapshot
 from metanav.config import load_config
-from metanav.evaluation.failure_causes import CAUSES, FailureEvidence, diagnose, semantic_id, tally
+from metanav.evaluation.failure_causes import (
+    CAUSES,
+    FailureEvidence,
+    diagnose,
+    markdown_table,
+    semantic_id,
+    tally,
+)
 from metanav.evaluation.runner import run_episode
 from metanav.types import CameraIntrinsics, GoalInstance, GoalType, MapObject, Observation, Pose, Subtask
 
@@ -154,3 +161,6 @@ def test_unreachable_goals_are_not_blamed_on_the_agent() -> None:
     assert list(counts["overall"]) == list(CAUSES)
     assert counts["overall"]["unreachable_goal"] == 2
     assert sum(sum(v.values()) for v in counts["per_goal_type"].values()) == 3
+    table = markdown_table(counts)
+    assert table[0].startswith("| cause | failed subtasks |") and len(table) == 2 + len(CAUSES) + 2
+    assert table[2].startswith("| unreachable goal | 2 |")

@@ -375,3 +375,16 @@ def tally(records: list[Any]) -> dict[str, Any]:
         "overall": {c: int(overall.get(c, 0)) for c in order},
         "per_goal_type": {t: {c: int(n.get(c, 0)) for c in order} for t, n in sorted(per_type.items())},
     }
+
+
+def markdown_table(counts: dict[str, Any]) -> list[str]:
+    """The report's table of :func:`tally`: one row per cause, all failed subtasks and per goal type."""
+    types = list(counts.get("per_goal_type", {}))
+    lines = ["| cause | failed subtasks | " + " | ".join(types) + (" |" if types else ""),
+             "|---|---|" + "---|" * len(types)]
+    for cause, n in counts.get("overall", {}).items():
+        per = [str(counts["per_goal_type"][t].get(cause, 0)) for t in types]
+        lines.append(f"| {cause.replace('_', ' ')} | {n} | " + " | ".join(per) + (" |" if per else ""))
+    lines += ["", (f"{counts.get('failed_subtasks', 0)} failed subtasks, one cause each: the first that holds "
+                   "in the order of the table (evaluation/failure_causes.py says what each means).")]
+    return lines

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from metanav.evaluation import rundir
+from metanav.evaluation import failure_causes, rundir
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.summary import CALL_KEYS, summarize
 from metanav.evaluation.wording import plural
@@ -220,6 +220,8 @@ def render_report(
     ]
     if s["per_goal_type"] and s["benchmark"] != "eqa":
         out += ["## By goal type", "", *_goal_type_table(s), ""]
+    if s.get("failure_causes") and s["benchmark"] != "eqa":
+        out += ["## Why subtasks failed", "", *failure_causes.markdown_table(s["failure_causes"]), ""]
     out += [
         "## Model calls per episode",
         "",
