@@ -199,6 +199,7 @@ def test_failure_causes_table_and_filter_values(tmp_path):
     causes = {c: n for c, n in summary["failure_causes"]["overall"].items() if n}
     assert causes, "the stand-in gave up, so some subtask failed for a reason"
     assert "Why subtasks failed" in html
+    assert f"<dt>protocol</dt><dd>{summary['protocol']}</dd>" in html and "Under each protocol" in html
     for cause, n in causes.items():
         label = cause.replace("_", " ")
         assert f"<td>{label}</td><td>{n}</td>" in html

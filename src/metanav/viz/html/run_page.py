@@ -240,8 +240,14 @@ def _rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
         for k, v in summary.get("latency_ms", {}).items()
     ]
     cause_head, causes = _cause_rows(summary.get("failure_causes"))
+    protocols = []
+    for name, b in (summary.get("by_protocol") or {}).items():
+        if isinstance(b, dict):
+            rule = f"< {b.get('success_radius_m', '?')} m to a view point" + (", STOP required" if b.get("requires_stop") else "")
+            protocols.append([name + (" (this run's)" if name == summary.get("protocol") else ""), rule,
+                              with_ci(b.get("success_rate")), with_ci(b.get("spl")), str(b.get("max_steps", "–"))])
     return {"headline": headline, "goal_types": goal_types, "calls": calls, "latency": latency, "causes": causes,
-            "cause_head": cause_head}
+            "cause_head": cause_head, "protocols": protocols}
 
 
 def _cause_rows(raw: Any) -> tuple[list[str], list[list[str]]]:
