@@ -67,11 +67,13 @@ def test_compare_prints_side_by_side(capsys, tmp_path):
                    factory=F.FakeFactory(give_up_after=2), label="quitter")
     rc, out, _ = _run(capsys, "compare", str(tmp_path / "good"), str(tmp_path / "bad"), "--out", str(tmp_path / "cmp"))
     assert rc == 0
-    rows = [line for line in out.splitlines() if line.startswith("| straight") or line.startswith("| quitter")]
-    assert len(rows) == 2 and "100.0 [100.0, 100.0]" in rows[0]
+    straight = [line for line in out.splitlines() if line.startswith("| straight")]
+    quitter = [line for line in out.splitlines() if line.startswith("| quitter")]
+    assert len(straight) == 1 and "100.0 [100.0, 100.0]" in straight[0]
+    assert quitter  # its side-by-side row (and its paired row against the first run)
     assert (tmp_path / "cmp" / "compare.md").is_file() and (tmp_path / "cmp" / "compare_sr_spl.png").is_file()
     rc, _, err = _run(capsys, "compare", str(tmp_path / "nothing-here"))
-    assert rc == 2 and "summary.json" in err
+    assert rc == 2 and "nothing-here" in err and "Traceback" not in err
 
 
 def test_real_files_switch_to_habitat_and_fail_clearly_without_it(capsys, tmp_path, shared_benchmarks):

@@ -195,23 +195,34 @@ def test_read_only_folder(capsys, tmp_path, fake_stack):
         ro.chmod(0o755)
 
 
-def test_write_error_mid_run_is_one_line(capsys, tmp_path, fake_stack, monkeypatch):
-    """A disk that fills (or a folder made read-only) during the run: one line naming the file."""
+@pytest.mark.parametrize(("code", "words"), [
+    (errno.ENOSPC, "no space left on the device"),
+    (errno.EACCES, "permission denied; choose a folder you can write to"),
+    (errno.EROFS, "the file system is read-only; choose a folder you can write to"),
+])
+def test_write_error_mid_run_is_one_line(capsys, tmp_path, fake_stack, monkeypatch, code, words):
+    """A disk that fills (or a folder made read-only) during the run: one line naming the file;
+    the episode written before stays and the same command resumes."""
     out = tmp_path / "run"
     real_append = rundir.append_episode
     calls = {"n": 0}
 
-    def append_until_full(fh, records):
+    def append_until_it_fails(fh, records):
         calls["n"] += 1
         if calls["n"] == 2:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(out / "episodes.jsonl"))
+            raise OSError(code, os.strerror(code), str(out / "episodes.jsonl"))
         real_append(fh, records)
 
-    monkeypatch.setattr(rundir, "append_episode", append_until_full)
-    rc, _, err = run_cli(capsys, "eval", "--out", str(out), "--episodes", "3", *QUIET)
+    monkeypatch.setattr(rundir, "append_episode", append_until_it_fails)
+    argv = ["eval", "--out", str(out), "--episodes", "3", *QUIET]
+    rc, _, err = run_cli(capsys, *argv)
     line = one_line_error(err)
-    assert rc == 4 and "no space left" in line and str(out / "episodes.jsonl") in line and "resumes" in line
+    assert rc == 4 and words in line and str(out / "episodes.jsonl") in line
     assert len(rundir.read_finished(out / "episodes.jsonl")[0]) == 1  # the episode before stays
+    monkeypatch.setattr(rundir, "append_episode", real_append)
+    rc, _, err = run_cli(capsys, *argv)
+    assert rc == 0, err
+    assert len(rundir.read_finished(out / "episodes.jsonl")[0]) == 3
 
 
 def test_debug_shows_the_traceback(capsys, tmp_path):
