@@ -149,8 +149,10 @@ class OfflineAnswerer:
             and state is None and not self._asked_colors(ql, cat)
         if room is not None and subject and not asks_room and not in_room_check:
             subject = self._in_room(subject, objs, room)
-            # the best-fitting group only counts when the asked room is among its 3 likeliest rooms
-            fit = self.room_scores(subject[0], objs) if subject else {}
+            # existence and counts: the best-fitting group only counts when the asked room is among
+            # its 3 likeliest rooms (questions that presuppose the object keep the best group)
+            presupposed = not (re.match(r"^\s*how many\b", ql) or (yes_no and re.search(r"\b(there|any)\b", ql)))
+            fit = self.room_scores(subject[0], objs) if subject and not presupposed else {}
             if fit and room not in sorted(fit, key=lambda r: -fit[r])[:3]:
                 subject = []
         if re.match(r"^\s*how many\b", ql):
