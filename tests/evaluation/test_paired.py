@@ -102,6 +102,13 @@ def test_compare_json_paired_by_hand(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "exp")]) == 0
     text = capsys.readouterr().out
     assert "| straight |" in text and "| detour |" in text and "Paired against **straight**" in text
+    # the experiment's own order (its paired.json, written by ablate / sweep) picks the reference
+    from metanav.evaluation.paired import report_paired
+
+    report_paired(tmp_path / "exp", [("detour", tmp_path / "exp" / "b"), ("straight", tmp_path / "exp" / "a")])
+    assert main(["compare", str(tmp_path / "exp"), "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["reference"] == "detour" and again["paired"]["spl"]["delta"] == pytest.approx(-expected)
 
 
 def test_compare_refuses_runs_that_differ(tmp_path, capsys):

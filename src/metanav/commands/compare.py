@@ -46,13 +46,26 @@ def run_folders(paths: list[str]) -> list[Path]:
         if (path / SUMMARY_FILE).is_file():
             out.append(path)
             continue
-        subs = sorted(p.parent for p in path.glob(f"*/{SUMMARY_FILE}"))
+        subs = _experiment_order(path, sorted(p.parent for p in path.glob(f"*/{SUMMARY_FILE}")))
         if not subs:
             raise ValueError(f"{path} holds no finished run ({SUMMARY_FILE} in it or in its sub-folders)")
         out.extend(subs)
     if len(out) < 2:
         raise ValueError(f"compare needs at least two finished runs, got {len(out)} ({', '.join(map(str, out))})")
     return out
+
+
+def _experiment_order(folder: Path, subs: list[Path]) -> list[Path]:
+    """An ablate / sweep folder's runs in the experiment's own order (its reference first), as its
+    ``paired.json`` lists them; alphabetical for folders without one."""
+    from metanav.evaluation.paired import PAIRED_FILE
+
+    try:
+        names = [name for _, name in json.loads((folder / PAIRED_FILE).read_text(encoding="utf-8"))["runs"]]
+    except (OSError, ValueError, KeyError, TypeError):
+        return subs
+    rank = {name: i for i, name in enumerate(names)}
+    return sorted(subs, key=lambda p: (rank.get(p.name, len(rank)), p.name))
 
 
 def labels_of(dirs: list[Path], summaries: list[dict[str, Any]]) -> list[str]:

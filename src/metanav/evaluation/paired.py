@@ -252,14 +252,19 @@ def pair_runs(runs: Sequence[tuple[str, Path]], reference: int = 0) -> dict[str,
 def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str = "configuration") -> str:
     """Pair an ablate / sweep's runs against its first, append the paired table and the run's
     protocol / motion / seed split to ``out/report.md``, write ``out/paired.json``
-    (``{"reference", "paired_by_configuration": {label: block}}``) and return the text to print."""
+    (``{"reference", "runs": [[label, sub-folder]], "paired_by_configuration": {label: block}}``) and
+    return the text to print."""
     from metanav.evaluation.report import load_summary
 
     if len(runs) < 2:
         return ""
     by_config = pair_runs(runs)
     first = load_summary(runs[0][1])
-    rundir.write_json(Path(out) / PAIRED_FILE, {"reference": runs[0][0], "paired_by_configuration": by_config})
+    rundir.write_json(Path(out) / PAIRED_FILE, {
+        "reference": runs[0][0],
+        "runs": [[label, Path(folder).name] for label, folder in runs],  # the experiment's order, reference first
+        "paired_by_configuration": by_config,
+    })
     from metanav.viz.html import write_comparison_page
 
     report = Path(out) / rundir.REPORT_FILE
