@@ -125,3 +125,21 @@ def test_boxes_outside_the_image_are_clamped(two_rooms, small_intrinsics):
     assert inside is not None and clamped is not None
     np.testing.assert_allclose(clamped.centroid, inside.centroid, atol=0.1)
     assert make_proposal(Detection("chair", 0.9, det.mask, bbox=(-20, -20, -5, -5)), obs, MappingConfig()) is None
+
+
+def test_compiled_neighbourhood_overlap_equals_the_vectorised_reference():
+    """The compiled search (one binary search per neighbour, early exit) and the all-at-once numpy
+    search agree exactly on random point sets, shifted copies and empty inputs."""
+    from metanav.mapping.semantic_map import neighbourhood_overlap, neighbourhood_overlap_numpy, voxel_keys
+
+    rng = np.random.default_rng(3)
+    for _ in range(60):
+        a = rng.normal(size=(int(rng.integers(1, 500)), 3)) * rng.uniform(0.05, 1.0)
+        b = a[: int(rng.integers(1, len(a) + 1))] + rng.normal(size=3) * rng.uniform(0.0, 0.3)
+        probe, keys = voxel_keys(a, 0.05), voxel_keys(b, 0.05)
+        assert neighbourhood_overlap(probe, keys) == neighbourhood_overlap_numpy(probe, keys)
+    keys = voxel_keys(rng.normal(size=(50, 3)), 0.05)
+    assert neighbourhood_overlap(keys, keys) == 1.0
+    assert neighbourhood_overlap(keys[:0], keys) == 0.0
+    assert neighbourhood_overlap(keys, keys[:0]) == 0.0
+    assert neighbourhood_overlap(keys + (5 << 42), keys) == 0.0  # 5 voxels away along x: no neighbour

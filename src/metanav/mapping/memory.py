@@ -179,14 +179,15 @@ class SpatialMemory:
         ``neighbour_radius_m``) of the region's centroid or of its extent, nearest first. The
         region's own ``view`` is the image that looked at it."""
         radius = self.config.neighbour_radius_m if radius_m is None else float(radius_m)
+        objects = self.objects()
+        if not objects:
+            return []
         lo, hi = region.extent_min[[0, 2]], region.extent_max[[0, 2]]
-        res = []
-        for o in self.objects():
-            c = o.centroid[[0, 2]]
-            gap = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0))
-            if gap <= radius:
-                res.append((float(np.linalg.norm(c - region.centroid[[0, 2]])), o))
-        return [o for _, o in sorted(res, key=lambda t: t[0])]
+        c = np.array([o.centroid[[0, 2]] for o in objects])
+        gap = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0), axis=1)
+        near = np.nonzero(gap <= radius)[0]
+        dist = np.linalg.norm(c[near] - region.centroid[[0, 2]], axis=1)
+        return [objects[i] for i in near[np.argsort(dist, kind="stable")]]
 
     def unknown_volume_m3(self) -> float:
         """|V_unk| over the fixed region around the first pose (m³); never increases."""

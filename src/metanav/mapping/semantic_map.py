@@ -205,8 +205,41 @@ _NEIGHBOUR_OFFSETS = np.array(
 )
 
 
+@njit(cache=True)
+def _count_neighbourhood_hits(probe, keys, offsets):  # pragma: no cover - numba
+    """How many ``probe`` keys have a key of the sorted ``keys`` among their 27 neighbours: a binary
+    search per neighbour, stopping at the first hit (most probes of a match hit at once)."""
+    n = len(keys)
+    hits = 0
+    for p in probe:
+        for off in offsets:
+            c = p + off
+            lo, hi = 0, n
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if keys[mid] < c:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            if lo < n and keys[lo] == c:
+                hits += 1
+                break
+    return hits
+
+
 def neighbourhood_overlap(probe: np.ndarray, keys: np.ndarray) -> float:
     """Fraction of ``probe`` keys with a key of the sorted ``keys`` in their 3×3×3 neighbourhood."""
+    if len(probe) == 0 or len(keys) == 0:
+        return 0.0
+    hits = _count_neighbourhood_hits(
+        np.ascontiguousarray(probe, dtype=np.int64), np.ascontiguousarray(keys, dtype=np.int64), _NEIGHBOUR_OFFSETS
+    )
+    return float(hits / len(probe))
+
+
+def neighbourhood_overlap_numpy(probe: np.ndarray, keys: np.ndarray) -> float:
+    """The same fraction by one vectorised search of all 27·N neighbours (the reference the compiled
+    version is tested against; ~20× slower on a 400-key probe)."""
     if len(probe) == 0 or len(keys) == 0:
         return 0.0
     cand = (probe[:, None] + _NEIGHBOUR_OFFSETS[None, :]).ravel()
@@ -505,8 +538,8 @@ class SemanticMap:
                 radius = self.config.neighbour_radius_m
                 for n, m in enumerate(out):
                     order = np.argsort(dist[n], kind="stable")
-                    near = [out[i] for i in order if i != n and dist[n, i] <= radius]
-                    m.description = self._describe_with(m, near)
+                    keep = order[(order != n) & (dist[n, order] <= radius)]
+                    m.description = self._describe_with(m, [out[i] for i in keep])
             self._cached = out
         return list(self._cached)
 

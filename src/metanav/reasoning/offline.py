@@ -328,10 +328,27 @@ class OfflineBackend:
 
     # --------------------------------------------------------------------------------- navigation
 
-    def _goal_vs_objects(self, goal: str, goal_type: GoalType, objs: list[MapObject], every: list[MapObject]) -> np.ndarray:
+    def _object_texts(self, goal: str, goal_type: GoalType, objs: list[MapObject], every: list[MapObject]) -> dict[int, str]:
+        """Object id -> the text :meth:`_goal_vs_objects` compares with the goal, all embedded (with
+        the goal) in ONE model call: a call costs ~20 ms of overhead whatever its size, and an
+        object near several frontiers is described once per request, not once per frontier."""
+        if goal_type is GoalType.OBJECT:
+            texts = {int(o.object_id): o.category for o in objs}
+        else:
+            texts = {int(o.object_id): object_text(o, every) for o in objs}
+        if goal and texts:
+            self.embedder.embed([goal, *texts.values()])
+        return texts
+
+    def _goal_vs_objects(
+        self, goal: str, goal_type: GoalType, objs: list[MapObject], every: list[MapObject],
+        known: dict[int, str] | None = None,
+    ) -> np.ndarray:
         if not objs:
             return np.zeros(0)
-        if goal_type is GoalType.OBJECT:
+        if known is not None:  # texts of this request, already embedded (_object_texts)
+            texts = [known[int(o.object_id)] for o in objs]
+        elif goal_type is GoalType.OBJECT:
             texts = [o.category for o in objs]
         else:
             texts = [object_text(o, every) for o in objs]
@@ -348,6 +365,8 @@ class OfflineBackend:
         if request.instruction.goal_type is GoalType.QUESTION:
             goal = question_focus(goal)
         ctx = frontier_context(request, c.context_radius_m)
+        nearby = list({int(o.object_id): o for f in request.frontiers for o in ctx[int(f.region_id)]}.values())
+        known = self._object_texts(goal, request.instruction.goal_type, nearby, request.objects) if goal else None
         voxels = np.array([max(1, f.num_voxels) for f in request.frontiers], dtype=np.float64)
         size_norm = voxels / voxels.max() if len(voxels) else voxels
         refl = request.reflection
@@ -361,7 +380,7 @@ class OfflineBackend:
             why = f"unexplored prior {novelty:.2f}"
             score = novelty
             if near and goal:
-                sims = self._goal_vs_objects(goal, request.instruction.goal_type, near, request.objects)
+                sims = self._goal_vs_objects(goal, request.instruction.goal_type, near, request.objects, known)
                 dist = np.array([_dist_to_extent(o.centroid, f) for o in near])
                 weight = 1.0 - 0.5 * np.clip(dist / c.context_radius_m, 0.0, 1.0)
                 dev = (sims - SIM_NEUTRAL) * np.where(sims > SIM_NEUTRAL, weight, 1.0)
@@ -429,6 +448,7 @@ class OfflineBackend:
         cands = self._target_category_objects(request, goal)
         if not cands:
             return None, 0.0, "no mapped object of the goal's category"
+        self._object_texts(goal, kind, cands, objs)  # one model call for all candidates
         scores = [self._instance_score(goal, o, objs, request.goal_detections) for o in cands]
         i = int(np.argmax(scores))
         ok = scores[i] >= c.target_threshold_instance
