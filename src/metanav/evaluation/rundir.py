@@ -74,15 +74,23 @@ def prepare_run_dir(out_dir: Path, config: MetaNavConfig) -> None:
     """Create ``out_dir`` and write ``config.yaml`` after :func:`check_run_dir`.
 
     The config is (re)written when the folder is fresh (no finished episode: a failed or corrected
-    start) or the run grows (``eval.episodes`` raised); otherwise the folder's copy is kept.
+    start) or the run grows (``eval.episodes`` raised); otherwise the folder's copy is kept, with
+    the runtime settings (workers, progress …) of the run that made it.
     """
     out_dir = Path(out_dir)
     check_run_dir(out_dir, config)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / CONFIG_FILE
-    text = to_yaml(config)
-    if not path.is_file() or path.read_text(encoding="utf-8") != text:
-        _atomic_write(path, text)
+    if not path.is_file() or _differs(path, config):
+        _atomic_write(path, to_yaml(config))
+
+
+def _differs(path: Path, config: MetaNavConfig) -> bool:
+    """Whether the folder's config differs from ``config`` in a result-relevant key (or is unreadable)."""
+    try:
+        return bool(config_differences(from_yaml(path.read_text(encoding="utf-8")), config))
+    except Exception:  # noqa: BLE001 - check_run_dir accepted the folder as fresh: its config is replaced
+        return True
 
 
 def check_out_path(out_dir: Path) -> None:
