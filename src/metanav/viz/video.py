@@ -66,6 +66,9 @@ class EpisodeRecorder:
         self.frames: list[dict[str, Any]] = []
         self._reflections = 0
         self._reflected_at: list[np.ndarray] = []
+        self._render_key: int | None = None  # the floor plan the kept panels were drawn over
+        self._rendered: dict[int, np.ndarray] = {}
+        self._render_ctx: tuple[Any, ...] = ()
 
     def on_step(self, subtask_index: int, observations: list[Any], agent: Any, trajectory: list[np.ndarray]) -> None:
         view = next((o for o in observations if o.view_index == 0), observations[0] if observations else None)
@@ -110,19 +113,28 @@ class EpisodeRecorder:
         side = max(x1 - x0, z1 - z0)
         return x0, z0, side, side
 
+    def _panel(self, k: int, floor_plan: FloorPlan | None, keep: bool = False) -> np.ndarray:
+        """View | map of frame ``k``; ``keep`` holds it for a later call (the GIF's frames, at most
+        :data:`MAX_FRAMES`, are reused for the page's frames instead of drawn twice)."""
+        key = id(floor_plan)
+        if self._render_key != key:
+            bounds = self._bounds(floor_plan)
+            self._render_key, self._rendered = key, {}
+            self._render_ctx = (_background(floor_plan, bounds), bounds, colormaps["viridis"])
+        if k in self._rendered:
+            return self._rendered[k]
+        background, bounds, cmap = self._render_ctx
+        ego = self.frames[k]["rgb"]
+        ego = np.zeros((PANEL, PANEL, 3), np.uint8) if ego is None else ego
+        panel = np.concatenate([ego, self._map_frame(k, background, bounds, cmap)], axis=1)
+        if keep:
+            self._rendered[k] = panel
+        return panel
+
     def _panels(self, floor_plan: FloorPlan | None) -> list[tuple[int, np.ndarray]]:
         """(frame index, view | map image) for at most :data:`MAX_FRAMES` evenly picked steps."""
-        bounds = self._bounds(floor_plan)
-        background = _background(floor_plan, bounds)
         picks = np.linspace(0, len(self.frames) - 1, min(len(self.frames), MAX_FRAMES)).round().astype(int)
-        cmap = colormaps["viridis"]
-        out = []
-        for k in dict.fromkeys(int(p) for p in picks):
-            topdown = self._map_frame(k, background, bounds, cmap)
-            ego = self.frames[k]["rgb"]
-            ego = np.zeros((PANEL, PANEL, 3), np.uint8) if ego is None else ego
-            out.append((k, np.concatenate([ego, topdown], axis=1)))
-        return out
+        return [(k, self._panel(k, floor_plan, keep=True)) for k in dict.fromkeys(int(p) for p in picks)]
 
     def write(
         self, path: Path, floor_plan: FloorPlan | None = None, fps: float = 4.0, instructions: Sequence[str] = ()
@@ -144,20 +156,20 @@ class EpisodeRecorder:
         (subtask, step within the subtask), for the run page's step slider."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        bounds = self._bounds(floor_plan)
-        background = _background(floor_plan, bounds)
-        cmap = colormaps["viridis"]
         written = []
         local: dict[int, int] = {}
         for k, fr in enumerate(self.frames):
             step = local.get(fr["subtask"], 0)
             local[fr["subtask"]] = step + 1
-            ego = fr["rgb"] if fr["rgb"] is not None else np.zeros((PANEL, PANEL, 3), np.uint8)
-            image = np.concatenate([ego, self._map_frame(k, background, bounds, cmap)], axis=1)
+            image = self._panel(k, floor_plan)
             target = folder / files.frame_name(fr["subtask"], step)
             Image.fromarray(image).save(target, quality=FRAME_JPEG_QUALITY)
             written.append(target)
         return written
+
+    def release(self) -> None:
+        """Drop the kept panels (up to :data:`MAX_FRAMES` images) once the files are written."""
+        self._rendered, self._render_key = {}, None
 
     def _with_banner(self, k: int, panels: np.ndarray, instructions: Sequence[str]) -> np.ndarray:
         """The instruction (wrapped, two lines at most) and step above, the legend in words below."""
@@ -281,6 +293,7 @@ def write_episode_video(
     folder = Path(folder)
     recorder.write(folder / files.video_name(stem), floor_plan=floor_plan, instructions=instructions)
     recorder.write_frames(folder / files.frames_dir_name(stem), floor_plan=floor_plan)
+    recorder.release()
 
 
 def write_goal_images(folder: Path, stem: str, env: Any, episode: Any) -> list[Path]:
