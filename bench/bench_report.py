@@ -70,7 +70,7 @@ def main() -> int:
         frames = [p for p in (run / rundir.PICTURES_DIR).glob("*_frames/*.jpg")]
         subtasks = len(records)
         steps = sum(r.steps for r in records)
-        print(f"records: {len(set(r.episode_key for r in records))} real episode(s), {subtasks} subtasks, {steps} steps"
+        print(f"records: {len({r.episode_key for r in records})} real episode(s), {subtasks} subtasks, {steps} steps"
               + (f" ({len(problems)} unreadable lines skipped)" if problems else ""))
         if frames:
             size = sum(p.stat().st_size for p in frames)
@@ -80,9 +80,10 @@ def main() -> int:
             recs = _scaled(records, n)
             out = Path(tmp) / f"scaled-{n}"
             (out / rundir.PICTURES_DIR).mkdir(parents=True)
-            page_s = _timed(lambda: write_run_page(out, summary, recs), args.repeats)
             md_path = out / rundir.REPORT_FILE
-            md_s = _timed(lambda: md_path.write_text(render_report(summary, (), recs), encoding="utf-8"), args.repeats)
+            page_s = _timed(lambda out=out, recs=recs: write_run_page(out, summary, recs), args.repeats)
+            md_s = _timed(lambda md_path=md_path, recs=recs: md_path.write_text(render_report(summary, (), recs),
+                                                                                encoding="utf-8"), args.repeats)
             html_mb = (out / PAGE_FILE).stat().st_size / 1e6
             md_kb = md_path.stat().st_size / 1e3
             print(f"{n:>8} {len(recs):>8} {html_mb:>9.2f} MB {1000 * page_s:>6.0f} ms {md_kb:>7.0f} kB {1000 * md_s:>8.0f} ms")

@@ -31,7 +31,7 @@ def _episode():
 
 
 def test_topdown_map_draws_trajectory_goal_reflection(tmp_path):
-    config, episode, env, agent, _, records = _episode()
+    _, episode, env, agent, _, records = _episode()
     assert records[0].reflection_points, "the stand-in reflects at step 2"
     path = draw_episode_map(tmp_path / f"{episode_stem(3, episode)}_map.png", episode, records, agent.snapshot(),
                             floor_plan=env.floor_plan())
