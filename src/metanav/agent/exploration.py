@@ -93,16 +93,22 @@ class FrontierExplorer:
         return Action.move(waypoint, rationale=decision.rationale, look_at=decision.look_at, path=plan)
 
     def _score_frontiers(self, frontiers: Sequence[FrontierRegion]) -> tuple[dict[int, float], str]:
-        """The batched scoring call (ledger kind "navigation"), with P_prompt of Algorithm 1."""
+        """The batched scoring call (ledger kind "navigation")."""
         now = self._now
         assert now is not None
+        result = self._backend.score_frontiers(self.scoring_request(now, frontiers))
+        return dict(result.scores), result.rationale
+
+    def scoring_request(self, now: StepState, frontiers: Sequence[FrontierRegion]) -> FrontierScoringRequest:
+        """P_prompt of Algorithm 1: the instruction, M_sem, B_st and S_lt (unless "w/o episodic
+        memory"), the active reflection R_t (unless "w/o reflection") and the frontiers."""
         rc = self.config.reflection
         use_memory = bool(rc.episodic_memory)
         context: dict[int, list[MapObject]] = {}
         frontier_context = getattr(self._map, "frontier_context", None)
         if callable(frontier_context):
             context = {int(f.region_id): list(frontier_context(f)) for f in frontiers}
-        request = FrontierScoringRequest(
+        return FrontierScoringRequest(
             instruction=now.instruction,
             frontiers=list(frontiers),
             objects=list(now.objects),
@@ -114,8 +120,6 @@ class FrontierExplorer:
             goal_detections=list(now.goal_detections),
             step=now.t,
         )
-        result = self._backend.score_frontiers(request)
-        return dict(result.scores), result.rationale
 
     def _explore_without_frontiers(self, now: StepState) -> Action:
         """No usable frontier: look toward the largest unknown direction, then end gracefully."""

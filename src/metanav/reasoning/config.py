@@ -60,5 +60,7 @@ class ReasoningConfig:
     #   description and image goals, whose texts share less wording
     reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region
     reflection_try_bonus: float = 0.35  # added to frontiers named in Try (then clipped to 1)
+    memory_avoid_weight: float = 0.6  # multiplier on frontiers B_st / S_lt record as tried without gain
+    #   (reasoning.rules.memory_dead_ends): the discount an Avoid gets, for the places memory holds
     reflection_visit_radius_m: float = 1.5  # positions within this radius count as one revisited place
     reflection_min_visits: int = 3  # that many visits without gain make a region "to avoid"

@@ -11,7 +11,10 @@
   toilet near a frontier raises it for "bathtub", a fridge lowers it (nearer objects weigh more); then
   the reflection in the
   request (the same field the OpenAI prompt prints) is honoured: frontiers inside an Avoid region are
-  down-weighted, frontiers named in Try up-weighted.
+  down-weighted, frontiers named in Try up-weighted; and the episodic memory in the request (B_st and
+  S_lt, also printed in the OpenAI prompt) is read for places tried without gain
+  (:func:`metanav.reasoning.rules.memory_dead_ends`): frontiers there are down-weighted by
+  ``memory_avoid_weight``, for as long as S_lt keeps them — after they leave the K-window too.
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
   embeddings; for descriptions and image goals also colour and neighbours).
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
@@ -52,7 +55,7 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.rules import rule_reflection, rule_summary
+from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
 
 # Calibration of MiniLM cosine similarity to a relevance in [0, 1]: household words share ~0.35-0.45
@@ -371,6 +374,8 @@ class OfflineBackend:
         size_norm = voxels / voxels.max() if len(voxels) else voxels
         refl = request.reflection
         try_ids = _try_ids(refl)
+        # B_st and S_lt, read as a prompt would: places already tried without gain stay discounted
+        tried = memory_dead_ends(list(request.short_term), request.long_term_summary)
         scores: dict[int, float] = {}
         reasons: dict[int, str] = {}
         for f, size in zip(request.frontiers, size_norm):
@@ -394,6 +399,9 @@ class OfflineBackend:
                 if fid in try_ids:
                     score += c.reflection_try_bonus
                     why += "; the reflection says to try it"
+            if any(min(_dist_xz(f.centroid, x, z), _dist_xz(f.approach_point, x, z)) <= REACHED_M for x, z in tried):
+                score *= c.memory_avoid_weight
+                why += "; the episodic memory records it as tried without gain"
             scores[fid] = float(min(1.0, max(0.0, score)))
             reasons[fid] = why
         return scores, reasons
