@@ -87,7 +87,7 @@ def parse_overrides(overrides: Iterable[str]) -> list[tuple[str, DictConfig]]:
             raise ConfigError(f"override {item!r} is not of the form key=value (e.g. planner.alpha=0.5)")
         try:
             out.append((item, OmegaConf.from_dotlist([item])))
-        except Exception as exc:  # noqa: BLE001 - the YAML parser's errors vary; all mean "unreadable value"
+        except Exception as exc:  # the YAML parser's errors vary; each means an unreadable value
             raise ConfigError(f"override {item!r}: the value cannot be read ({exc})") from exc
     return out
 
@@ -158,7 +158,7 @@ def _unknown_key(cfg: DictConfig, key: str) -> str:
     where = f"section {parent_key}" if parent_key else "the top level"
     if parent is None:
         return f"there is no setting {key}"
-    known = [str(k) for k in parent.keys()]
+    known = [str(k) for k in parent]
     close = get_close_matches(leaf, known, n=3)
     name = (lambda k: f"{parent_key}.{k}" if parent_key else k)
     if close:

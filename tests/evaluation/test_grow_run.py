@@ -56,7 +56,7 @@ def test_embedded_episodes_are_prefix_stable(benchmark: str) -> None:
 
 
 def test_three_plus_two_episodes_equal_five(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    config = lambda n: load_config("fast", "metanav", [*SMALL, f"eval.episodes={n}"])  # noqa: E731
+    config = lambda n: load_config("fast", "metanav", [*SMALL, f"eval.episodes={n}"])
     grown, whole = tmp_path / "grown", tmp_path / "whole"
     run_evaluation(config(3), grown)
     first = (grown / "episodes.jsonl").read_bytes()

@@ -23,7 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from metanav.evaluation.cli_options import build_config, interrupted, print_configs
-    from metanav.evaluation.experiments import ABLATION_VARIANTS, check_combined_dir, parse_values, run_many, write_combined
+    from metanav.evaluation.experiments import (
+        ABLATION_VARIANTS,
+        check_combined_dir,
+        parse_values,
+        run_many,
+        write_combined,
+    )
 
     variants = parse_values(args.variants)
     out = Path(args.out) if args.out else Path("outputs") / "ablate" / args.benchmark

@@ -24,7 +24,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from metanav.evaluation.cli_options import build_config, interrupted, print_configs
-    from metanav.evaluation.experiments import check_combined_dir, parse_values, run_many, sweep_key, write_combined
+    from metanav.evaluation.experiments import (
+        check_combined_dir,
+        parse_values,
+        run_many,
+        sweep_key,
+        write_combined,
+    )
 
     key = sweep_key(args.param)
     values = parse_values(args.values)

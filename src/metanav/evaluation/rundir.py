@@ -147,7 +147,7 @@ def check_run_dir(out_dir: Path, config: MetaNavConfig) -> None:
         return  # fresh: nothing recorded yet, whatever config a failed start left
     try:
         old = from_yaml(path.read_text(encoding="utf-8"))
-    except Exception as exc:  # noqa: BLE001 - any unreadable config refuses the folder, naming why
+    except Exception as exc:
         raise RunDirError(f"{path} is not a MetaNav config this version can read ({exc}); use another --out") from exc
     diffs = [d for d in config_differences(old, config) if not d.startswith(f"{GROWABLE_KEY}:")]
     if diffs:
