@@ -89,7 +89,7 @@ def _differs(path: Path, config: MetaNavConfig) -> bool:
     """Whether the folder's config differs from ``config`` in a result-relevant key (or is unreadable)."""
     try:
         return bool(config_differences(from_yaml(path.read_text(encoding="utf-8")), config))
-    except Exception:  # noqa: BLE001 - check_run_dir accepted the folder as fresh: its config is replaced
+    except Exception:  # check_run_dir accepted the folder as fresh: its config is replaced
         return True
 
 
@@ -147,7 +147,7 @@ def check_run_dir(out_dir: Path, config: MetaNavConfig) -> None:
         return  # fresh: nothing recorded yet, whatever config a failed start left
     try:
         old = from_yaml(path.read_text(encoding="utf-8"))
-    except Exception as exc:
+    except Exception as exc:  # any unreadable config refuses the folder, naming why
         raise RunDirError(f"{path} is not a MetaNav config this version can read ({exc}); use another --out") from exc
     diffs = [d for d in config_differences(old, config) if not d.startswith(f"{GROWABLE_KEY}:")]
     if diffs:
