@@ -25,7 +25,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+import yaml
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from metanav.config import ConfigError, MetaNavConfig, from_yaml, to_yaml
 from metanav.evaluation.config import RUNTIME_ONLY_KEYS
@@ -89,7 +91,7 @@ def _differs(path: Path, config: MetaNavConfig) -> bool:
     """Whether the folder's config differs from ``config`` in a result-relevant key (or is unreadable)."""
     try:
         return bool(config_differences(from_yaml(path.read_text(encoding="utf-8")), config))
-    except Exception:  # check_run_dir accepted the folder as fresh: its config is replaced
+    except (OSError, ValueError, OmegaConfBaseException, yaml.YAMLError):  # accepted as fresh: replaced
         return True
 
 
