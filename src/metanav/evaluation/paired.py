@@ -259,7 +259,7 @@ def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str
     if len(runs) < 2:
         return ""
     by_config = pair_runs(runs)
-    first = load_summary(runs[0][1])
+    summaries = [load_summary(folder) for _, folder in runs]
     rundir.write_json(Path(out) / PAIRED_FILE, {
         "reference": runs[0][0],
         "runs": [[label, Path(folder).name] for label, folder in runs],  # the experiment's order, reference first
@@ -270,8 +270,14 @@ def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str
     report = Path(out) / rundir.REPORT_FILE
     title = report.read_text(encoding="utf-8").splitlines()[0].lstrip("# ") if report.is_file() else "Comparison"
     write_comparison_page(Path(out), runs, by_config, title=title, reference=runs[0][0])  # report.html with Δ
-    conventions = (f"Protocol `{first.get('protocol', 'paper')}`, motion `{first.get('motion', 'shortest-path')}`, "
-                   f"split `{first.get('split', 'development')}` (docs/conventions.md).")
+    def values(key: str, default: str) -> str:  # one value, or each run's where they differ (a sweep over it)
+        found = [str(s.get(key, default)) for s in summaries]
+        if len(set(found)) == 1:
+            return f"`{found[0]}`"
+        return ", ".join(f"`{v}` ({label})" for v, (label, _) in zip(found, runs))
+
+    conventions = (f"Protocol {values('protocol', 'paper')}, motion {values('motion', 'shortest-path')}, "
+                   f"split {values('split', 'development')} (docs/conventions.md).")
     text = paired_markdown(list(by_config.values()), first_header) + "\n" + conventions + "\n"
     report = Path(out) / rundir.REPORT_FILE
     if report.is_file():
