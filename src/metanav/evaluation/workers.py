@@ -194,3 +194,8 @@ def warm_up(backend: object) -> None:
     if callable(load):
         load()
 
+
+
+def startup_report() -> dict[str, float]:
+    """This worker's pid and start-up seconds (a task a benchmark submits to each pool worker)."""
+    return {"pid": float(os.getpid()), **STARTUP}

@@ -1,0 +1,325 @@
+"""Cost of one default-preset step (embedded GOAT, 320² views) now and at the reference commit, the
+speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
+
+1. **Per step, now vs reference.** The same episodes run once with this checkout's code and once
+   with the reference checkout's (``--reference``, default ``/tmp/metanav-ref``), each in a fresh
+   process with ``PYTHONPATH=<tree>/src``, one worker, the embedding model loaded before the first
+   step. Each part of the step is timed in the main thread's CPU time (load-independent: the agent's
+   kernels and torch run on one thread) and in wall time: the views (render + simulator motion,
+   kept apart: the renderer is changed by other work at the same time), D1 by stage, the planner,
+   the offline model calls (MiniLM frontier scoring, target checks, rules) and the rest of the
+   agent and the harness. The two runs' records (trajectories, successes, calls, decisions) are
+   compared: equal code on the agent side must give equal records, unless the simulator changed.
+2. **1 vs 2 workers**: episodes per minute on ``--worker-episodes`` short episodes (2 subtasks, 6
+   steps), each run a fresh process timed from its start (imports, start-up and all).
+3. **Start-up per worker**: process start → ready for its first episode (model loaded), in a
+   2-worker pool, now and at the reference.
+
+Prepare the reference once (any later commit works too)::
+
+    git worktree add /tmp/metanav-ref 830f88e
+    .venv/bin/python bench/bench_step.py [--reference /tmp/metanav-ref] [--episodes 2] [--max-steps 12]
+
+The machine's load is printed: wall times on shared cores grow with it, CPU times much less.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_REFERENCE = Path("/tmp/metanav-ref")
+REFERENCE_COMMIT = "830f88e"
+VOLATILE = {"wall_s", "model_ms", "latency_ms", "code_version"}
+# Parts of a step, in the order printed.
+PARTS = ("views", "sim_setup", "d1", "planner", "model", "agent_other", "harness")
+D1_STAGES = ("projection", "fusion", "navmap", "frontiers", "semantic")
+
+
+# --------------------------------------------------------------------------------------------------
+# Child processes (run with the code tree under test first on PYTHONPATH)
+# --------------------------------------------------------------------------------------------------
+
+
+class _Timer:
+    """Accumulates main-thread CPU and wall seconds of wrapped calls (outermost call only)."""
+
+    def __init__(self) -> None:
+        self.cpu = 0.0
+        self.wall = 0.0
+        self.depth = 0
+
+    def wrap(self, fn):
+        def timed(*args, **kwargs):
+            if self.depth:
+                return fn(*args, **kwargs)
+            self.depth += 1
+            c, w = time.thread_time(), time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.cpu += time.thread_time() - c
+                self.wall += time.perf_counter() - w
+                self.depth -= 1
+
+        return timed
+
+
+def _patch(cls, name: str, timer: _Timer) -> None:
+    setattr(cls, name, timer.wrap(getattr(cls, name)))
+
+
+def _patch_excluding(cls, name: str, timer: _Timer, inner: _Timer) -> None:
+    """Time ``cls.name`` without the time ``inner`` accumulates inside it (the planner's scoring
+    call is a model call, counted there)."""
+    fn = getattr(cls, name)
+
+    def timed(*args, **kwargs):
+        c, w, ic, iw = time.thread_time(), time.perf_counter(), inner.cpu, inner.wall
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            timer.cpu += time.thread_time() - c - (inner.cpu - ic)
+            timer.wall += time.perf_counter() - w - (inner.wall - iw)
+
+    setattr(cls, name, timed)
+
+
+def _child_steps(args: argparse.Namespace) -> None:
+    from metanav.agent.metanav import MetaNavAgent
+    from metanav.config import load_config
+    from metanav.envs.embedded import EmbeddedEnv
+    from metanav.evaluation.harness import load_episodes, run_evaluation
+    from metanav.mapping.memory import SpatialMemory
+    from metanav.planning.planner import FrontierPlanner
+    from metanav.reasoning.offline import Embedder, OfflineBackend
+
+    cfg = load_config("fast", "metanav", [
+        "eval.benchmark=goat", f"eval.episodes={args.episodes}", f"agent.max_steps={args.max_steps}",
+        "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false",
+    ])
+    episodes = load_episodes(cfg)
+    # Warm up untimed on another house: model load, numba kernels (cache loads or compiles) and the
+    # renderer's first calls are start-up, not steps.
+    Embedder.shared()._load()
+    warm = load_config("fast", "metanav", [
+        "eval.benchmark=goat", "eval.episodes=1", "eval.seed=9999", "agent.max_steps=2",
+        "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false",
+    ])
+    run_evaluation(warm, Path(tempfile.mkdtemp(prefix="bench_warm_")) / "run")
+    timers = {k: _Timer() for k in ("act", "views", "d1", "planner", "model", "sim_setup")}
+    _patch(MetaNavAgent, "act", timers["act"])
+    _patch(EmbeddedEnv, "observe", timers["views"])
+    _patch(EmbeddedEnv, "execute", timers["views"])
+    _patch(EmbeddedEnv, "load_episode", timers["sim_setup"])  # house generation
+    _patch(EmbeddedEnv, "instruction", timers["sim_setup"])  # image-goal pictures
+    _patch_excluding(FrontierPlanner, "step", timers["planner"], timers["model"])
+    for name in ("score_frontiers", "check_target", "reflect", "summarize", "answer"):
+        _patch(OfflineBackend, name, timers["model"])
+    stages = {k: 0.0 for k in D1_STAGES}
+    original_update = SpatialMemory.update
+
+    def update_with_stages(self, *a, **k):
+        original_update(self, *a, **k)
+        for key in D1_STAGES:
+            stages[key] += float(getattr(self, "cpu_timings_ms", {}).get(key, 0.0))
+
+    SpatialMemory.update = update_with_stages
+    _patch(SpatialMemory, "update", timers["d1"])
+    out = Path(tempfile.mkdtemp(prefix="bench_step_"))
+    c0, w0 = time.thread_time(), time.perf_counter()
+    run_evaluation(cfg, out / "run", episodes=episodes)
+    cpu, wall = time.thread_time() - c0, time.perf_counter() - w0
+    recs = [json.loads(line) for line in (out / "run" / "episodes.jsonl").read_text().splitlines()]
+    steps = sum(len(r["latency_ms"].get("step", [])) for r in recs)
+    t = timers
+    parts_cpu = {"views": t["views"].cpu, "d1": t["d1"].cpu, "model": t["model"].cpu, "planner": t["planner"].cpu}
+    parts_cpu["agent_other"] = max(0.0, t["act"].cpu - t["d1"].cpu - t["model"].cpu - parts_cpu["planner"])
+    parts_cpu["sim_setup"] = t["sim_setup"].cpu
+    parts_cpu["harness"] = max(0.0, cpu - t["act"].cpu - t["views"].cpu - t["sim_setup"].cpu)
+    parts_wall = {"views": t["views"].wall, "d1": t["d1"].wall, "model": t["model"].wall, "agent": t["act"].wall,
+                  "total": wall}
+    records = sorted(
+        ({k: v for k, v in r.items() if k not in VOLATILE} for r in recs),
+        key=lambda r: (r["episode_index"], r["subtask_index"]),
+    )
+    print(json.dumps({
+        "steps": steps, "subtasks": len(recs),
+        "cpu_ms": {k: 1000.0 * v / steps for k, v in parts_cpu.items()},
+        "cpu_ms_total": 1000.0 * cpu / steps,
+        "wall_ms": {k: 1000.0 * v / steps for k, v in parts_wall.items()},
+        "d1_cpu_ms": {k: v / steps for k, v in stages.items()},
+        "records": records,
+    }))
+
+
+def _child_workers(args: argparse.Namespace) -> None:
+    from metanav.config import load_config
+    from metanav.evaluation.harness import run_evaluation
+
+    cfg = load_config("fast", "metanav", [
+        "eval.benchmark=goat", f"eval.episodes={args.worker_episodes}", "agent.max_steps=6",
+        "sim.goat_min_subtasks=2", "sim.goat_max_subtasks=2", f"eval.workers={args.workers}",
+        "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false",
+    ])
+    out = Path(tempfile.mkdtemp(prefix="bench_workers_"))
+    run_evaluation(cfg, out / "run")
+    recs = [json.loads(line) for line in (out / "run" / "episodes.jsonl").read_text().splitlines()]
+    records = sorted(
+        ({k: v for k, v in r.items() if k not in VOLATILE} for r in recs),
+        key=lambda r: (r["episode_index"], r["subtask_index"]),
+    )
+    print(json.dumps({"records": records}))
+
+
+def _ready_report() -> dict[str, float]:
+    """Run in a pool worker: load the model if the initialiser did not, and say how old the
+    process is (its start-up: process start → ready)."""
+    from metanav.reasoning.offline import Embedder
+
+    Embedder.shared()._load()
+    with open("/proc/self/stat", encoding="ascii") as fh:
+        start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])
+    with open("/proc/uptime", encoding="ascii") as fh:
+        uptime = float(fh.read().split()[0])
+    time.sleep(0.5)  # so that the other worker takes the other task
+    return {"pid": os.getpid(), "startup_s": uptime - start_ticks / os.sysconf("SC_CLK_TCK")}
+
+
+def _child_startup(args: argparse.Namespace) -> None:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from contextlib import nullcontext
+
+    from metanav.config import load_config
+    from metanav.evaluation import harness
+
+    cfg = load_config("fast", "metanav", ["eval.benchmark=goat", "eval.episodes=1", "eval.workers=2"])
+    out = tempfile.mkdtemp(prefix="bench_startup_")
+    try:  # this checkout: fork server + pinning + warm-up
+        from metanav.evaluation import workers as ws
+
+        preload = ws.preload_modules("embedded", "offline")
+        context = ws.pool_context(preload, 1)
+        initargs = (cfg, out, harness.DefaultFactory(), 1)
+    except ImportError:  # the reference: a spawn pool
+        context = nullcontext(multiprocessing.get_context("spawn"))
+        initargs = (cfg, out, harness.DefaultFactory())
+    t0 = time.perf_counter()
+    with context as ctx, ProcessPoolExecutor(2, mp_context=ctx, initializer=harness._init_pool_worker, initargs=initargs) as pool:
+        reports = list(pool.map(_ready_report_task, range(2)))
+        ready = time.perf_counter() - t0
+    print(json.dumps({"workers": reports, "pool_ready_s": ready}))
+
+
+def _ready_report_task(_: int) -> dict[str, float]:
+    return _ready_report()
+
+
+# --------------------------------------------------------------------------------------------------
+# The driver
+# --------------------------------------------------------------------------------------------------
+
+
+def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1) -> tuple[dict, float]:
+    env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--episodes", str(args.episodes),
+           "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--workers", str(workers)]
+    started = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - started
+    if proc.returncode != 0:
+        raise SystemExit(f"{mode} run with {tree} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1]), wall
+
+
+def _load() -> str:
+    one, five, _ = os.getloadavg()
+    return f"load average {one:.1f} (1 min), {five:.1f} (5 min) on {os.cpu_count()} cores"
+
+
+def _print_steps(now: dict, ref: dict | None) -> None:
+    print(f"  {'part of a step':28s} {'now':>9s} {'reference':>10s}   (main-thread CPU ms per step)")
+    labels = {"views": "views (render + motion)*", "sim_setup": "houses, goal pictures (sim)", "d1": "D1 spatial memory", "planner": "planner (U, paths)",
+              "model": "model calls (MiniLM, rules)", "agent_other": "rest of the agent", "harness": "harness"}
+    for part in PARTS:
+        r = f"{ref['cpu_ms'][part]:10.1f}" if ref else f"{'-':>10s}"
+        print(f"  {labels[part]:28s} {now['cpu_ms'][part]:9.1f} {r}")
+    for stage in D1_STAGES:
+        r = f"{ref['d1_cpu_ms'][stage]:10.1f}" if ref else f"{'-':>10s}"
+        print(f"    D1 {stage:23s} {now['d1_cpu_ms'][stage]:9.1f} {r}")
+    agent_now = sum(now["cpu_ms"][p] for p in ("d1", "planner", "model", "agent_other"))
+    line = f"  {'agent side (no views)':28s} {agent_now:9.1f}"
+    if ref:
+        agent_ref = sum(ref["cpu_ms"][p] for p in ("d1", "planner", "model", "agent_other"))
+        line += f" {agent_ref:10.1f}   → {agent_ref / max(agent_now, 1e-9):.2f}× cheaper"
+    print(line)
+    total = f"  {'whole step (CPU, main thread)':28s} {now['cpu_ms_total']:9.1f}"
+    if ref:
+        total += f" {ref['cpu_ms_total']:10.1f}   → {ref['cpu_ms_total'] / max(now['cpu_ms_total'], 1e-9):.2f}×"
+    print(total)
+    wall = f"  {'whole step (wall)':28s} {now['wall_ms']['total']:9.1f}"
+    if ref:
+        wall += f" {ref['wall_ms']['total']:10.1f}"
+    print(wall)
+    print("  * the renderer runs Open3D threads beside the main thread; other work changes it meanwhile")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--reference", type=Path, default=DEFAULT_REFERENCE)
+    parser.add_argument("--episodes", type=int, default=2)
+    parser.add_argument("--max-steps", type=int, default=12)
+    parser.add_argument("--worker-episodes", type=int, default=6)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--skip", choices=("steps", "workers", "startup"), action="append", default=[])
+    parser.add_argument("--child", choices=("steps", "workers", "startup"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        {"steps": _child_steps, "workers": _child_workers, "startup": _child_startup}[args.child](args)
+        return
+    ref_tree = args.reference if (args.reference / "src" / "metanav").is_dir() else None
+    if ref_tree is None:
+        print(f"no reference checkout at {args.reference}: make one with\n"
+              f"    git worktree add {args.reference} {REFERENCE_COMMIT}\n"
+              "and run again (the figures below are for this checkout alone)")
+    print(_load())
+    if "steps" not in args.skip:
+        print(f"\n1. default preset (320² views, offline MetaNav), {args.episodes} GOAT episodes, ≤ {args.max_steps} steps per subtask")
+        now, _ = _run_child(REPO, "steps", args)
+        ref = _run_child(ref_tree, "steps", args)[0] if ref_tree else None
+        print(f"  {now['steps']} steps now" + (f", {ref['steps']} at the reference" if ref else ""))
+        _print_steps(now, ref)
+        if ref:
+            same = now["records"] == ref["records"]
+            print(f"  records equal to the reference's: {same}" + ("" if same else " (the simulator or the agent changed)"))
+        print(f"  {_load()}")
+    if "workers" not in args.skip:
+        n = args.worker_episodes
+        print(f"\n2. {n} short GOAT episodes (2 subtasks, ≤ 6 steps), local workers, whole process timed")
+        one, wall1 = _run_child(REPO, "workers", args, workers=1)
+        two, wall2 = _run_child(REPO, "workers", args, workers=2)
+        print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s)")
+        print(f"  2 workers: {60.0 * n / wall2:6.2f} episodes/min ({wall2:.1f} s) → {wall1 / wall2:.2f}× ")
+        print(f"  2-worker records equal to 1-worker: {one['records'] == two['records']}")
+        print(f"  {_load()}")
+    if "startup" not in args.skip:
+        print("\n3. start-up per worker (process start → ready, model loaded), 2-worker pool")
+        for label, tree in (("now", REPO), ("reference", ref_tree)):
+            if tree is None:
+                continue
+            rep, _ = _run_child(tree, "startup", args)
+            each = ", ".join(f"{w['startup_s']:.2f} s" for w in rep["workers"])
+            print(f"  {label:9s}: {each}; pool ready {rep['pool_ready_s']:.2f} s after it was asked for")
+        print(f"  {_load()}")
+
+
+if __name__ == "__main__":
+    main()
