@@ -330,14 +330,15 @@ def _run_ray(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Seq
     if started_here:
         # Workers import what the driver imports (also test helpers that live outside the package).
         path = os.pathsep.join(p for p in sys.path if p and os.path.isdir(p))
-        ray.init(
-            _node_ip_address="127.0.0.1",
-            include_dashboard=False,
-            num_cpus=workers,
-            log_to_driver=False,
-            # one CPU per actor: its libraries get one thread each (set before the actor imports them)
-            runtime_env={"env_vars": {"PYTHONPATH": path, **dict.fromkeys(worker_setup.THREAD_VARIABLES, "1")}},
-        )
+        # one CPU per actor: its libraries get one thread each (set before the actor imports them)
+        runtime_env = {"env_vars": {"PYTHONPATH": path, **dict.fromkeys(worker_setup.THREAD_VARIABLES, "1")}}
+        if os.environ.get("RAY_ADDRESS"):  # the same command on a cluster: RAY_ADDRESS=auto or ray://head:10001
+            ray.init(address=os.environ["RAY_ADDRESS"], log_to_driver=False, runtime_env=runtime_env)
+        else:
+            ray.init(
+                _node_ip_address="127.0.0.1", include_dashboard=False, num_cpus=workers, log_to_driver=False,
+                runtime_env=runtime_env,
+            )
     try:
         actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
         actors = [actor_cls.remote(config, out_dir, factory) for _ in range(workers)]
