@@ -293,6 +293,7 @@ def _run_in_pool_worker(index: int, episode: Episode) -> list[dict[str, Any]]:
 
 def _run_inline(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
     worker = EpisodeWorker(config, out_dir, factory)
+    worker_setup.warm_up(worker.backend)  # the model load is start-up, not the first target check's latency
     try:
         for index, episode in pending:
             yield worker.run(index, episode)
