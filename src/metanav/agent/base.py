@@ -27,6 +27,10 @@ class AgentReport:
     fallback_answers: int = 0
     answer: str | None = None  # EQA
     failures: list[str] = field(default_factory=list)  # recorded problems (backend down, no path…)
+    # Image goals with matching on: the best match of the goal picture so far — score, the map object
+    # it named (object_id, centroid, category), inliers, source ("crop" / "frame"), accepted (≥ the
+    # threshold), or problem (a refused goal picture). None for other goals / matching off.
+    image_goal: dict[str, Any] | None = None
 
 
 @dataclass

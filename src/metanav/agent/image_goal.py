@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from metanav.types import CameraIntrinsics, Detection, GoalType, Instruction, Observation, Pose
+from metanav.types import CameraIntrinsics, Detection, GoalType, Instruction, MapObject, Observation, Pose
 
 
 def image_goal_categories(instruction: Instruction, perception: object, default_hfov_deg: float,
@@ -62,3 +62,50 @@ def image_goal_rank(detection: Detection, width: int, height: int) -> float:
     off_centre = float(np.hypot(xs.mean() - width / 2.0, ys.mean() - height / 2.0)) / (width / 2.0)
     coverage = len(xs) / float(width * height)
     return off_centre - coverage - 0.1 * float(detection.confidence)
+
+
+class GoalPictureRecognition:
+    """Recognising the goal picture among the agent's own observations (perception/image_goal.py).
+
+    ``start`` takes a subtask's instruction (a refused picture is recorded and the agent explores on);
+    ``update`` matches the goal picture against the map objects' best views and this step's frames and
+    returns the matched object's id once the score reaches the threshold; ``summary`` is what the
+    agent reports (AgentReport.image_goal).
+    """
+
+    def __init__(self, perception_config: object) -> None:
+        from metanav.perception.image_goal import ImageGoalMatcher, matcher_config
+
+        self.enabled = bool(getattr(perception_config, "image_goal_matching", True))
+        self.matcher = ImageGoalMatcher(matcher_config(perception_config)) if self.enabled else None
+        self.summary: dict[str, object] | None = None
+
+    def start(self, instruction: Instruction, failures: list[str]) -> None:
+        self.summary = None
+        if self.matcher is None or instruction.goal_type != GoalType.IMAGE:
+            if self.matcher is not None:
+                self.matcher.set_goal(None)  # forget the last goal picture
+            return
+        problem = self.matcher.set_goal(instruction.image)
+        self.summary = {"score": 0.0, "object_id": None, "accepted": False}
+        if problem is not None:
+            failures.append(f"image goal refused: {problem}; exploring without matching")
+            self.summary["problem"] = problem
+
+    def update(self, objects: list[MapObject], frames: list[Observation]) -> int | None:
+        """The matched map object (None below the threshold or without a usable goal picture)."""
+        if self.matcher is None or not self.matcher.has_goal or self.summary is None:
+            return None
+        self.matcher.update(objects, frames)
+        accepted = self.matcher.accepted()
+        # report the verified match when there is one, else the best evidence of any kind
+        best = self.matcher.verified if self.matcher.verified and self.matcher.verified.object_id is not None else self.matcher.best
+        if best is not None and best.object_id is not None:
+            obj = next((o for o in objects if int(o.object_id) == best.object_id), None)
+            self.summary.update(
+                score=round(float(best.score), 4), object_id=int(best.object_id), inliers=int(best.inliers),
+                colour=round(float(best.colour), 4), source=best.source, accepted=accepted is not None,
+            )
+            if obj is not None:
+                self.summary.update(category=obj.category, centroid=[round(float(v), 3) for v in obj.centroid])
+        return None if accepted is None else int(accepted.object_id)  # type: ignore[arg-type]

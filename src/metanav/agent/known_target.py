@@ -84,6 +84,10 @@ class KnownTargetNavigator:
     def step(self, now: StepState) -> Action | None:
         """Check for the target when due; approach a localized one. None: nothing known, explore."""
         candidates = [o for o in now.objects if int(o.object_id) not in self._given_up]
+        if self.goal is None and now.goal_match is not None and now.goal_match in {int(o.object_id) for o in candidates}:
+            # the goal picture matched a mapped object: localized, exactly as a text match would be
+            self.goal = GoalState(int(now.goal_match), now.t, f"the goal picture matches object {now.goal_match}")
+            self._log.decision("target", int(now.goal_match), f"target localized by matching the goal picture (object {now.goal_match})")
         if self.goal is None and candidates:
             signature = frozenset((int(o.object_id), str(o.category)) for o in candidates)
             interval = int(self.config.agent.target_check_interval) or int(self.config.planner.replan_interval)

@@ -28,7 +28,7 @@ import numpy as np
 from metanav.agent.base import AgentReport, MapSnapshot
 from metanav.agent.cycles import PlanningCycles
 from metanav.agent.exploration import FrontierExplorer
-from metanav.agent.image_goal import image_goal_categories
+from metanav.agent.image_goal import GoalPictureRecognition, image_goal_categories
 from metanav.agent.known_target import KnownTargetNavigator
 from metanav.agent.motion import BLOCKED_LIMIT, MotionMonitor
 from metanav.agent.reflection_phase import ReflectionPhase
@@ -78,6 +78,7 @@ class MetaNavAgent:
         self.planner = self.explorer.planner
         self._now: StepState | None = None
         self._goal_detections: list[str] = []
+        self.goal_picture = GoalPictureRecognition(getattr(config, "perception", None))
         self._reflections_at_reset = 0
 
     # ---------------------------------------------------------------------------------------------
@@ -111,6 +112,7 @@ class MetaNavAgent:
         self._goal_detections = image_goal_categories(
             instruction, self.perception, float(getattr(self.config.sensor, "hfov_deg", 90.0)), self.log.failures
         )
+        self.goal_picture.start(instruction, self.log.failures)
 
     def act(self, observations: list[Observation]) -> Action:
         """Decide one step from this step's views (Algorithm 1, phases 1–4)."""
@@ -129,11 +131,16 @@ class MetaNavAgent:
             self._on_blocked()
         self.log.report.trajectory.append(position.copy())
         self._perceive(observations)
+        objects = list(self.map.objects())
+        t0 = time.perf_counter()
+        goal_match = self.goal_picture.update(objects, observations)
+        if self.goal_picture.summary is not None:
+            self.log.add_latency("image_goal_match", (time.perf_counter() - t0) * 1000.0)
         now = StepState(
             t=self._t, k=self._k, instruction=self._instruction, position=position,
-            frontiers=list(self.map.frontiers()), objects=list(self.map.objects()),
+            frontiers=list(self.map.frontiers()), objects=objects,
             unknown_volume_m3=float(self.map.unknown_volume_m3()), views=[o.rgb for o in observations],
-            goal_detections=list(self._goal_detections),
+            goal_detections=list(self._goal_detections), goal_match=goal_match,
         )
         self._now = now
         self.memory.add_footprint(position, self._t)  # Phase 4: P_visited ← P_visited ∪ {p_t}
@@ -162,6 +169,7 @@ class MetaNavAgent:
         fell_back = [f"{kind}: {n} call(s) fell back to the documented default" for kind, n in sorted(snap.fallback.items())]
         rep.failures = list(self.log.failures) + fell_back
         rep.reflections = list(self.reflection.reflector.history[self._reflections_at_reset:])
+        rep.image_goal = None if self.goal_picture.summary is None else dict(self.goal_picture.summary)
         return rep
 
     def snapshot(self) -> MapSnapshot:

@@ -30,6 +30,7 @@ class StepState:
     unknown_volume_m3: float  # |V_unk^t|
     views: list[np.ndarray]  # this step's RGB views
     goal_detections: list[str]  # what perception saw in an image goal (categories, most likely first)
+    goal_match: int | None = None  # image goals: the map object the goal picture matched (≥ threshold)
 
 
 # (step state, why) -> the STOP / ANSWER action that ends the subtask (the agent's, for every phase)

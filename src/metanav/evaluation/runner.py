@@ -216,10 +216,28 @@ def _run_subtask(
         protocols=scored,
     )
     evidence.judge(record, subtask, agent)
+    _score_image_match(record, subtask, report.image_goal)
     if subtask.goal_type == GoalType.QUESTION:
         _score_answer(record, subtask, episode, answer, judge)
     record.wall_s = time.perf_counter() - started
     return record
+
+
+IMAGE_MATCH_RADIUS_M = 0.75  # a matched map object this close (floor) to the goal object's centre is it
+
+
+def _score_image_match(record: SubtaskRecord, subtask: Subtask, match: dict[str, Any] | None) -> None:
+    """Image goals: copy the agent's best goal-picture match and judge whether it named the goal instance."""
+    if subtask.goal_type != GoalType.IMAGE or not match or match.get("object_id") is None:
+        return
+    record.image_match_score = float(match.get("score", 0.0))
+    record.image_match_object = int(match["object_id"])
+    record.image_match_category = match.get("category")
+    record.image_match_accepted = bool(match.get("accepted", False))
+    centroid = match.get("centroid")
+    if centroid is not None and subtask.goals:
+        goal = np.asarray(subtask.goals[0].position, dtype=np.float64)
+        record.image_match_true_instance = bool(np.linalg.norm(np.asarray(centroid)[[0, 2]] - goal[[0, 2]]) <= IMAGE_MATCH_RADIUS_M)
 
 
 def _score_answer(

@@ -30,3 +30,8 @@ class PerceptionConfig:
     vocabulary_file: str = ""  # a text file of categories (one per line, '#' comments); missing/empty: error
     min_confidence: float = 0.25  # detections below this score are dropped
     device: str = "cpu"  # torch device for the models
+    # --- image goals (metanav.perception.image_goal): match the goal picture against the agent's own
+    # object crops and views. false = the agent never compares pixels (the "without matching" row).
+    image_goal_matching: bool = True
+    image_goal_features: str = "sift"  # sift | orb
+    image_goal_threshold: float = 0.4  # match score that names the goal (tuned on development seeds)

@@ -1,0 +1,121 @@
+"""Image-goal matcher on generated houses: does instance A's goal picture match A's crops above the
+threshold and a same-category instance B's below it?
+
+For every category with two or more reachable instances in a house, the goal picture of A (its first
+GOAT-style image goal) is matched against the crop an agent would store for A and for B (the view
+from the instance's best view point with the default sensor, the instance's box plus 1/8 padding,
+downscaled to the map's best-view size — the same crop rule as ``mapping/semantic_map.py``).
+Printed: the pair rate (score_A ≥ threshold > score_B), A-above and B-below rates, the rate at a
+range of thresholds (for tuning: development seeds only), and the time per crop match.
+
+Run: ``.venv/bin/python bench/bench_image_goal.py [--seeds 1000 1001 …] [--features sift]``.
+Development seeds only (the seed-1000 family); never tune on report seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from metanav.config import load_config
+from metanav.envs.config import check_sensor
+from metanav.geometry import camera_to_world
+from metanav.perception.image_goal import ImageGoalConfig, ImageGoalMatcher
+from metanav.sim.episodes import _Goals
+from metanav.sim.goals import render_image_goal
+from metanav.sim.world import world_for_config
+
+DEV_SEEDS = (1000, 1001, 1002, 1003)
+
+
+@dataclass
+class Pair:
+    category: str
+    goal: np.ndarray  # goal picture of A
+    crop_a: np.ndarray
+    crop_b: np.ndarray
+
+
+def agent_crop(world, config, obj, view_point) -> np.ndarray | None:
+    """What the map would store as the object's best view from this view point."""
+    s = config.sensor
+    k = check_sensor(s)
+    t = camera_to_world(view_point.position, view_point.rotation_wxyz, float(s.height_m), float(s.tilt_deg))
+    rgb, _, inst = world.renderer.render(t, k, float(s.max_depth_m))
+    ys, xs = np.nonzero(inst == obj.instance_id)
+    if len(xs) < 30:
+        return None
+    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    pad_x, pad_y = max(2, (x1 - x0) // 8), max(2, (y1 - y0) // 8)
+    h, w = inst.shape
+    crop = rgb[max(0, y0 - pad_y): min(h, y1 + pad_y), max(0, x0 - pad_x): min(w, x1 + pad_x)]
+    side = int(config.mapping.best_view_size)
+    if max(crop.shape[:2]) > side:
+        from skimage.transform import resize
+
+        scale = side / max(crop.shape[:2])
+        shape = (max(1, round(crop.shape[0] * scale)), max(1, round(crop.shape[1] * scale)))
+        crop = (resize(crop, shape, anti_aliasing=True, preserve_range=True)).astype(np.uint8)
+    return crop
+
+
+def instance_pairs(seed: int, config, max_pairs: int = 40) -> list[Pair]:
+    """(goal picture of A, crop of A, crop of B) for same-category instances A ≠ B of one house."""
+    world = world_for_config(seed, config)
+    goals = _Goals(world, config)
+    pairs: list[Pair] = []
+    for category, objs in goals.valid().items():
+        usable = []
+        for obj in objs:
+            cams = goals.image_goals(obj)
+            vps = goals.view_points(obj)
+            crop = agent_crop(world, config, obj, vps[0]) if vps else None
+            if cams and crop is not None:
+                usable.append((obj, cams[0], crop))
+        for i, (a, cam, crop_a) in enumerate(usable):
+            for j, (b, _, crop_b) in enumerate(usable):
+                if i != j and len(pairs) < max_pairs:
+                    pairs.append(Pair(category, render_image_goal(world, cam)[0], crop_a, crop_b))
+    return pairs
+
+
+def pair_scores(pairs: list[Pair], config: ImageGoalConfig) -> tuple[np.ndarray, np.ndarray, float]:
+    """Scores of A's goal vs A's crop and vs B's crop, and ms per crop match."""
+    matcher = ImageGoalMatcher(config)
+    sa, sb, t = [], [], 0.0
+    for p in pairs:
+        problem = matcher.set_goal(p.goal)
+        if problem:
+            raise ValueError(problem)
+        t0 = time.perf_counter()
+        sa.append(matcher.match_crop(p.crop_a).score)
+        sb.append(matcher.match_crop(p.crop_b).score)
+        t += time.perf_counter() - t0
+    return np.array(sa), np.array(sb), 1000.0 * t / max(1, 2 * len(pairs))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(DEV_SEEDS))
+    ap.add_argument("--features", default=ImageGoalConfig().features)
+    args = ap.parse_args()
+    config = load_config("fast")
+    pairs = [p for seed in args.seeds for p in instance_pairs(seed, config)]
+    cfg = ImageGoalConfig(features=args.features)
+    sa, sb, ms = pair_scores(pairs, cfg)
+    thr = cfg.threshold
+    print(f"{len(pairs)} ordered same-category pairs from seeds {args.seeds}, features {args.features}, "
+          f"{ms:.1f} ms per crop match")
+    print(f"threshold {thr:.2f}: pair rate (A >= thr > B) {np.mean((sa >= thr) & (sb < thr)):.2f}, "
+          f"A above {np.mean(sa >= thr):.2f}, B below {np.mean(sb < thr):.2f}, A > B {np.mean(sa > sb):.2f}")
+    print("threshold  pair-rate  A-above  B-below")
+    for t in np.arange(0.2, 0.75, 0.05):
+        print(f"  {t:5.2f}     {np.mean((sa >= t) & (sb < t)):.2f}      {np.mean(sa >= t):.2f}     {np.mean(sb < t):.2f}")
+    print("median score A", round(float(np.median(sa)), 3), "B", round(float(np.median(sb)), 3))
+
+
+if __name__ == "__main__":
+    main()

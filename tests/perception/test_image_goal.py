@@ -1,0 +1,120 @@
+"""The image-goal matcher: bad goal pictures are refused with one clear line; on generated houses the
+goal picture of instance A scores above a same-category instance B's crop for most pairs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from metanav.agent.image_goal import GoalPictureRecognition
+from metanav.config import load_config
+from metanav.envs.config import check_sensor
+from metanav.geometry import camera_to_world
+from metanav.perception.config import PerceptionConfig
+from metanav.perception.image_goal import ImageGoalConfig, ImageGoalMatcher, check_goal_picture
+from metanav.sim.episodes import _Goals
+from metanav.sim.goals import render_image_goal
+from metanav.sim.world import world_for_config
+from metanav.types import GoalType, Instruction, MapObject
+
+DEV_SEED = 1000  # development seed family: the matcher's thresholds were tuned here, never on report seeds
+
+
+def _textured(h: int = 96, w: int = 96, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    img = np.kron(rng.integers(0, 255, (h // 8, w // 8, 3)), np.ones((8, 8, 1))).astype(np.uint8)
+    return img
+
+
+@pytest.mark.parametrize(
+    ("image", "words"),
+    [
+        (np.full((64, 64, 3), 128, np.uint8), "blank"),
+        (np.zeros((8, 8, 3), np.uint8), "smaller than"),
+        (np.zeros((64, 64), np.uint8), "expected (H, W, 3)"),
+        (np.zeros((64, 64, 4), np.uint8), "expected (H, W, 3)"),
+        (None, "not an image array"),
+        (np.full((64, 64, 3), np.nan), "not finite"),
+    ],
+)
+def test_bad_goal_pictures_are_refused_with_one_clear_line(image, words) -> None:
+    problem = check_goal_picture(image, ImageGoalConfig())
+    assert problem is not None and words in problem and "\n" not in problem
+    matcher = ImageGoalMatcher()
+    assert matcher.set_goal(image) == problem
+    assert not matcher.has_goal and matcher.update([]) is None and matcher.accepted() is None
+
+
+def test_a_refused_goal_picture_is_recorded_and_the_agent_explores_on() -> None:
+    recognition = GoalPictureRecognition(PerceptionConfig())
+    failures: list[str] = []
+    blank = Instruction(GoalType.IMAGE, "Find the object shown in the image.", image=np.zeros((64, 64, 3), np.uint8))
+    recognition.start(blank, failures)
+    assert len(failures) == 1 and "image goal refused" in failures[0] and "blank" in failures[0]
+    assert recognition.summary is not None and "blank" in str(recognition.summary["problem"])
+    obj = MapObject(1, "sofa", 0.9, np.zeros(3), -np.ones(3), np.ones(3), best_view=_textured())
+    assert recognition.update([obj], []) is None  # nothing named: Phase 1 stays with the backend, Phase 3 explores
+
+
+def test_matching_off_never_compares_pixels() -> None:
+    recognition = GoalPictureRecognition(PerceptionConfig(image_goal_matching=False))
+    recognition.start(Instruction(GoalType.IMAGE, "", image=_textured()), [])
+    assert recognition.matcher is None and recognition.summary is None
+
+
+def test_the_same_picture_matches_itself_and_is_accepted() -> None:
+    picture = _textured(128, 128, 3)
+    matcher = ImageGoalMatcher()
+    assert matcher.set_goal(picture) is None
+    same = matcher.match_crop(picture)
+    other = matcher.match_crop(_textured(128, 128, 4))
+    assert same.inliers >= 20 and same.score > other.score
+    objects = [MapObject(7, "sofa", 0.9, np.zeros(3), -np.ones(3), np.ones(3), best_view=picture),
+               MapObject(8, "sofa", 0.9, np.ones(3), np.zeros(3), 2 * np.ones(3), best_view=_textured(128, 128, 4))]
+    matcher.update(objects)
+    accepted = matcher.accepted()
+    assert accepted is not None and accepted.object_id == 7
+
+
+def _agent_crop(world, config, obj, view_point) -> np.ndarray | None:
+    """The crop the semantic map would store: the instance's box in the agent's view, + 1/8 padding."""
+    s = config.sensor
+    t = camera_to_world(view_point.position, view_point.rotation_wxyz, float(s.height_m), float(s.tilt_deg))
+    rgb, _, inst = world.renderer.render(t, check_sensor(s), float(s.max_depth_m))
+    ys, xs = np.nonzero(inst == obj.instance_id)
+    if len(xs) < 30:
+        return None
+    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
+    px, py = max(2, (x1 - x0) // 8), max(2, (y1 - y0) // 8)
+    return rgb[max(0, y0 - py): y1 + py, max(0, x0 - px): x1 + px]
+
+
+def test_goal_picture_of_a_scores_above_a_same_category_instance_b() -> None:
+    """On a generated house (development seed): A's goal picture vs the agent-style crop of A and of a
+    same-category B. bench/bench_image_goal.py prints the full rates over several seeds."""
+    config = load_config("fast")
+    world = world_for_config(DEV_SEED, config)
+    goals = _Goals(world, config)
+    pairs = []
+    for objs in goals.valid().values():
+        items = []
+        for obj in objs[:2]:  # the first two instances of each category, 10 pairs at most (test time)
+            cams, vps = goals.image_goals(obj), goals.view_points(obj)
+            crop = _agent_crop(world, config, obj, vps[0]) if vps else None
+            if cams and crop is not None:
+                items.append((render_image_goal(world, cams[0])[0], crop))
+        if len(items) == 2:
+            pairs.append((items[0][0], items[0][1], items[1][1]))
+        if len(pairs) >= 10:
+            break
+    assert len(pairs) >= 6
+    matcher = ImageGoalMatcher()
+    above, b_below = 0, 0
+    for goal, crop_a, crop_b in pairs:
+        assert matcher.set_goal(goal) is None
+        ea, eb = matcher.match_crop(crop_a), matcher.match_crop(crop_b)
+        above += ea.score > eb.score
+        verified_b = eb.inliers >= matcher.config.min_inliers and eb.score >= matcher.config.threshold
+        b_below += not verified_b
+    assert above >= 0.75 * len(pairs), f"A scored above B in only {above} of {len(pairs)} pairs"
+    assert b_below >= 0.9 * len(pairs), f"B was accepted in {len(pairs) - b_below} of {len(pairs)} pairs"
