@@ -3,7 +3,7 @@
 OpenEQA's judge is an LLM that never saw the episode and gives a mark 1..5 ("Your mark:"). Offline,
 the mark comes from explicit rules over the three strings it gets (question, reference answers,
 candidate) — nothing else: normalized exact match, yes / no agreement, count agreement ("how many"),
-else the larger of token F1 and the MiniLM similarity of the content words. The judge holds its own
+room agreement when both name a room type, else the larger of token F1 and the MiniLM similarity of the content words. The judge holds its own
 state only (the embedder), so a judge instance never shares anything with the backend that answered.
 """
 
@@ -24,6 +24,15 @@ _STOP = frozenset(
     ("a", "an", "the", "of", "to", "in", "on", "at", "is", "are", "was", "were", "be", "this", "that", "there", "it",
      "its", "with", "and", "or", "for", "by", "from", "what", "which")
 )
+
+
+ROOM_WORDS = ("living room", "kitchen", "dining room", "bedroom", "bathroom", "office", "laundry room", "closet",
+              "hallway")
+
+
+def _rooms(text: str) -> set[str]:
+    """Room types a (normalized) answer names."""
+    return {r for r in ROOM_WORDS if re.search(rf"\b{r}s?\b", text)}
 
 
 def _words(text: str) -> list[str]:
@@ -66,6 +75,9 @@ class OfflineJudge:
                 return 1, "count expected"
             diff = abs(rn[0] - cn[0])
             return (5 if diff == 0 else 2 if diff == 1 else 1), f"count off by {diff:g}"
+        rooms_r, rooms_c = _rooms(ref), _rooms(cand)
+        if rooms_r and rooms_c:  # "in the kitchen" vs "in the dining room": a wrong room is wrong
+            return (5 if rooms_r & rooms_c else 1), "room agreement"
         f1 = _token_f1(ref, cand)
         # compare content words only: "in the kitchen" vs "in the bedroom" share nothing that matters
         ref_c = " ".join(w for w in ref.split() if w not in _STOP) or ref
