@@ -20,7 +20,7 @@ from metanav.types import Episode, GoalType, Instruction
 
 def blind_llm_match(config: Any, episodes: Sequence[Episode], make_backend: Any = None) -> float | None:
     """Mean LLM-Match (0..100) of the blind agent over the question subtasks of ``episodes``
-    (None when there is none). ``make_backend(config)`` builds a reasoning backend (default:
+    (None when there is none, or the backend cannot answer or judge). ``make_backend(config)`` builds a reasoning backend (default:
     :func:`metanav.reasoning.build_backend` of ``config.reasoning``); it is called twice, so the
     judge is never the backend that answered."""
     from metanav.agent.blind import BlindAgent
@@ -33,6 +33,8 @@ def blind_llm_match(config: Any, episodes: Sequence[Episode], make_backend: Any 
             return build_backend(cfg.reasoning)
 
     answerer, judge = make_backend(config), make_backend(config)
+    if not callable(getattr(answerer, "answer", None)) or not callable(getattr(judge, "judge", None)):
+        return None  # a backend that cannot answer or judge has no blind row
     try:
         agent = BlindAgent(config, answerer)
         marks: list[float] = []
