@@ -220,3 +220,18 @@ def test_models_are_loaded_once_per_process(tmp_path: Path, monkeypatch: pytest.
     perception = YoloWorldSamPerception(cfg)
     assert perception.detector is detector and perception.vocabulary == ["chair", "sofa"]
     assert [d.category for d in perception.detect(_obs())] == ["sofa"]
+
+
+def test_the_goal_picture_of_an_image_goal_goes_through_the_detector() -> None:
+    """An image goal is read like any view: YOLO-World + SAM on the RGB picture (no depth, no ids)."""
+    from metanav.agent.image_goal import image_goal_categories
+    from metanav.types import GoalType, Instruction
+
+    detector = FakeDetector()
+    perception = YoloWorldSamPerception.from_models(PerceptionConfig(), ["chair", "sofa"], detector, FakeSegmenter())
+    picture = np.zeros((48, 64, 3), np.uint8)
+    picture[..., 0] = 200
+    failures: list[str] = []
+    seen = image_goal_categories(Instruction(GoalType.IMAGE, "", image=picture), perception, 90.0, failures)
+    assert seen == ["sofa"] and not failures
+    assert detector.seen is not None and detector.seen.shape == (48, 64, 3)
