@@ -143,3 +143,20 @@ def test_compiled_neighbourhood_overlap_equals_the_vectorised_reference():
     assert neighbourhood_overlap(keys[:0], keys) == 0.0
     assert neighbourhood_overlap(keys, keys[:0]) == 0.0
     assert neighbourhood_overlap(keys + (5 << 42), keys) == 0.0  # 5 voxels away along x: no neighbour
+
+
+def test_frontier_context_follows_map_updates(walked, two_rooms):
+    """The floor-centroid cache behind frontier_context is dropped at every update and reset: a map
+    fed the walk step by step always lists exactly its current objects, and a reset map none."""
+    memory = SpatialMemory(MappingConfig())
+    perception = build_perception(PerceptionConfig(), two_rooms.categories)
+    counts = []
+    for obs in walked.observations:
+        memory.update(obs, [perception.detect(o) for o in obs])
+        for region in memory.frontiers()[:1]:
+            assert len(memory.frontier_context(region, radius_m=1000.0)) == len(memory.objects())
+        assert memory.semantic.floor_centroids().shape == (len(memory.objects()), 2)
+        counts.append(len(memory.objects()))
+    assert counts[-1] > counts[0]  # objects were added along the way, and the cache followed
+    memory.semantic.reset()
+    assert memory.semantic.floor_centroids().shape == (0, 2)

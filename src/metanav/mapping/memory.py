@@ -183,7 +183,7 @@ class SpatialMemory:
         if not objects:
             return []
         lo, hi = region.extent_min[[0, 2]], region.extent_max[[0, 2]]
-        c = np.array([o.centroid[[0, 2]] for o in objects])
+        c = self.semantic.floor_centroids()
         gap = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0), axis=1)
         near = np.nonzero(gap <= radius)[0]
         dist = np.linalg.norm(c[near] - region.centroid[[0, 2]], axis=1)

@@ -117,10 +117,12 @@ class NavigableMap:
     def _nearest_navigable_cell(self, i: int, k: int) -> tuple[int, int] | None:
         if not self.navigable.any():
             return None
-        if self._nearest_idx is None:
-            _, self._nearest_idx = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
         ci = min(max(i, 0), self.shape[0] - 1)
         ck = min(max(k, 0), self.shape[1] - 1)
+        if self.navigable[ci, ck]:  # its own nearest (what the transform would say), without one
+            return ci, ck
+        if self._nearest_idx is None:
+            _, self._nearest_idx = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
         return int(self._nearest_idx[0, ci, ck]), int(self._nearest_idx[1, ci, ck])
 
     def nearest_navigable(self, point: np.ndarray) -> np.ndarray | None:

@@ -368,9 +368,11 @@ class SemanticMap:
         self._next_id = 0
         self._rng = np.random.default_rng(0)
         self._cached: list[MapObject] | None = None
+        self._floor_centroids: np.ndarray | None = None  # (N, 2) x–z of _cached, same order
 
     def reset(self) -> None:
         self._cached = None
+        self._floor_centroids = None
         self._objects.clear()
         self._next_id = 0
         self._rng = np.random.default_rng(0)
@@ -461,6 +463,7 @@ class SemanticMap:
     def update(self, observations: list[Observation], detections: list[list[Detection]]) -> None:
         """Fuse one step's detections; then count misses and prune spurious one-offs."""
         self._cached = None
+        self._floor_centroids = None
         seen: set[int] = set()
         for obs, dets in zip(observations, detections):
             for det in dets:
@@ -542,6 +545,14 @@ class SemanticMap:
                     m.description = self._describe_with(m, [out[i] for i in keep])
             self._cached = out
         return list(self._cached)
+
+    def floor_centroids(self) -> np.ndarray:
+        """(N, 2) floor coordinates (x, z) of the centroids of :meth:`objects`, in its order; kept
+        until the next update (frontier context asks for them once per frontier)."""
+        if self._floor_centroids is None or self._cached is None:
+            objs = self.objects()
+            self._floor_centroids = np.array([o.centroid[[0, 2]] for o in objs]).reshape(len(objs), 2)
+        return self._floor_centroids
 
     @staticmethod
     def _to_map_object(o: _Object) -> MapObject:
