@@ -82,19 +82,37 @@ def instance_pairs(seed: int, config, max_pairs: int = 40) -> list[Pair]:
     return pairs
 
 
-def pair_scores(pairs: list[Pair], config: ImageGoalConfig) -> tuple[np.ndarray, np.ndarray, float]:
-    """Scores of A's goal vs A's crop and vs B's crop, and ms per crop match."""
+def pair_scores(pairs: list[Pair], config: ImageGoalConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """Scores and RANSAC inliers of A's goal vs A's crop and vs B's crop, and ms per crop match."""
     matcher = ImageGoalMatcher(config)
-    sa, sb, t = [], [], 0.0
+    sa, sb, na, nb, t = [], [], [], [], 0.0
     for p in pairs:
         problem = matcher.set_goal(p.goal)
         if problem:
             raise ValueError(problem)
         t0 = time.perf_counter()
-        sa.append(matcher.match_crop(p.crop_a).score)
-        sb.append(matcher.match_crop(p.crop_b).score)
+        ea, eb = matcher.match_crop(p.crop_a), matcher.match_crop(p.crop_b)
         t += time.perf_counter() - t0
-    return np.array(sa), np.array(sb), 1000.0 * t / max(1, 2 * len(pairs))
+        sa.append(ea.score)
+        sb.append(eb.score)
+        na.append(ea.inliers)
+        nb.append(eb.inliers)
+    return np.array(sa), np.array(sb), np.array(na), np.array(nb), 1000.0 * t / max(1, 2 * len(pairs))
+
+
+def report(pairs: list[Pair], cfg: ImageGoalConfig, label: str) -> None:
+    """Print the rates: by score alone, and by the matcher's acceptance rule (score and inliers)."""
+    sa, sb, na, nb, ms = pair_scores(pairs, cfg)
+    thr, k = cfg.threshold, cfg.min_inliers
+    acc_a, acc_b = (sa >= thr) & (na >= k), (sb >= thr) & (nb >= k)
+    print(f"{len(pairs)} ordered same-category pairs from {label}, features {cfg.features}, {ms:.1f} ms per crop match")
+    print(f"  acceptance rule (score >= {thr:.2f} and >= {k} inliers): pair rate (A accepted, B not) "
+          f"{np.mean(acc_a & ~acc_b):.2f}, A accepted {np.mean(acc_a):.2f}, B not accepted {np.mean(~acc_b):.2f}")
+    print(f"  score alone: A > B {np.mean(sa > sb):.2f}; pair rate (A >= thr > B) {np.mean((sa >= thr) & (sb < thr)):.2f}")
+    print("  threshold  pair-rate(score alone)  A-above  B-below")
+    for t in np.arange(0.2, 0.75, 0.05):
+        print(f"    {t:5.2f}     {np.mean((sa >= t) & (sb < t)):.2f}      {np.mean(sa >= t):.2f}     {np.mean(sb < t):.2f}")
+    print(f"  median score A {np.median(sa):.3f} B {np.median(sb):.3f}; median inliers A {np.median(na):.0f} B {np.median(nb):.0f}")
 
 
 def main() -> None:
@@ -104,17 +122,7 @@ def main() -> None:
     args = ap.parse_args()
     config = load_config("fast")
     pairs = [p for seed in args.seeds for p in instance_pairs(seed, config)]
-    cfg = ImageGoalConfig(features=args.features)
-    sa, sb, ms = pair_scores(pairs, cfg)
-    thr = cfg.threshold
-    print(f"{len(pairs)} ordered same-category pairs from seeds {args.seeds}, features {args.features}, "
-          f"{ms:.1f} ms per crop match")
-    print(f"threshold {thr:.2f}: pair rate (A >= thr > B) {np.mean((sa >= thr) & (sb < thr)):.2f}, "
-          f"A above {np.mean(sa >= thr):.2f}, B below {np.mean(sb < thr):.2f}, A > B {np.mean(sa > sb):.2f}")
-    print("threshold  pair-rate  A-above  B-below")
-    for t in np.arange(0.2, 0.75, 0.05):
-        print(f"  {t:5.2f}     {np.mean((sa >= t) & (sb < t)):.2f}      {np.mean(sa >= t):.2f}     {np.mean(sb < t):.2f}")
-    print("median score A", round(float(np.median(sa)), 3), "B", round(float(np.median(sb)), 3))
+    report(pairs, ImageGoalConfig(features=args.features), f"seeds {args.seeds}")
 
 
 if __name__ == "__main__":
