@@ -281,7 +281,7 @@ class ImageGoalMatcher:
         d = np.hypot(src[keep, 0] - w / 2.0, src[keep, 1] - h / 2.0) / (0.5 * max(h, w))
         weight = np.exp(-4.0 * d * d)
         centre = (dst[keep] * weight[:, None]).sum(axis=0) / max(float(weight.sum()), 1e-9) / scale
-        u, v = int(round(float(centre[0]))), int(round(float(centre[1])))
+        u, v = round(float(centre[0])), round(float(centre[1]))
         oid, colour = self._object_at(obs, objects, u, v)
         return oid, Evidence(self._score(inliers, colour), inliers, colour, "frame")
 
