@@ -1,5 +1,8 @@
 """Run every ``bench/bench_*.py`` script in turn (``make bench``); each prints its own figures and
-compares against a reference measured in the same run."""
+compares against a reference measured in the same run. ``bench_step`` compares against a checkout
+of commit 830f88e at ``/tmp/metanav-ref`` (``git worktree add /tmp/metanav-ref 830f88e``; without it
+the script says so and prints this checkout's figures alone). ``python bench/run_all.py bench_step``
+runs one script."""
 
 from __future__ import annotations
 
