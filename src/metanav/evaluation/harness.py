@@ -304,7 +304,9 @@ def _run_inline(config: MetaNavConfig, out_dir: str, factory: Factory, pending: 
 def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
     workers = min(int(config.eval.workers), len(pending))
     threads = worker_setup.threads_per_worker(workers)
-    preload = worker_setup.preload_modules(env_kind(config), str(config.reasoning.backend))
+    # the real stack's modules, imported once by the fork server (a test's stand-ins need none of them)
+    real = isinstance(factory, DefaultFactory)
+    preload = worker_setup.preload_modules(env_kind(config), str(config.reasoning.backend)) if real else []
     init = (config, out_dir, factory, threads)
     with worker_setup.pool_context(preload, threads) as ctx, ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init_pool_worker, initargs=init
