@@ -64,8 +64,10 @@ def test_dead_end_trap_greedy_oscillates_metanav_escapes(crafted_env, offline_ba
     budget = "agent.max_steps=40"  # the same budget for both: the comparison is of the agents alone
     (full,), full_agent = _run(crafted_env, offline_backend_factory, trap_world, episode, "metanav", budget)
     (greedy,), greedy_agent = _run(crafted_env, offline_backend_factory, trap_world, episode, "greedy-vlm", budget)
-    # greedy VLM ping-pongs between the two lure doorways and never reaches the bed
-    assert greedy.success is False
+    # greedy VLM ping-pongs between the two lure doorways for its whole budget; its episodic memory
+    # of the doorways tried without gain (D3 offline) lets it out, if at all, only on its last steps
+    assert greedy.steps == 40 and not greedy.stopped
+    assert full.steps <= 0.6 * greedy.steps
     assert greedy.revisit_rate > 0.5 and greedy.oscillations >= 4
     # it stalls, so D3 reflects, and each reflection forces a replan at once; but the Avoid advice
     # only scales s_sem down (offline scorer: x0.6) and both lures stay the best s_sem, so it goes back
