@@ -118,3 +118,18 @@ def test_goal_picture_of_a_scores_above_a_same_category_instance_b() -> None:
         b_below += not verified_b
     assert above >= 0.75 * len(pairs), f"A scored above B in only {above} of {len(pairs)} pairs"
     assert b_below >= 0.9 * len(pairs), f"B was accepted in {len(pairs) - b_below} of {len(pairs)} pairs"
+
+
+def test_an_unverified_match_must_be_strong_and_stand_out() -> None:
+    """Without enough inliers, only a strong score that beats every other object by the margin counts."""
+    from metanav.perception.image_goal import ImageGoalMatch
+
+    matcher = ImageGoalMatcher()
+    c = matcher.config
+    strong = c.strong_threshold + 0.05
+    matcher.best = ImageGoalMatch(3, strong, 2, 0.9, "crop", {3: strong, 4: strong - c.margin - 0.01})
+    assert matcher.accepted() is not None and matcher.accepted().object_id == 3
+    matcher.best.per_object[4] = strong - c.margin / 2  # a rival close behind: not named
+    assert matcher.accepted() is None
+    matcher.best = ImageGoalMatch(3, c.strong_threshold - 0.01, 2, 0.9, "crop", {3: c.strong_threshold - 0.01})
+    assert matcher.accepted() is None  # alone but not strong

@@ -17,7 +17,8 @@ statistics of the central region (hue–saturation histograms, Bhattacharyya dis
     score = (1 − w_colour) · n / (n + n_half) + w_colour · (1 − d_Bhattacharyya)
 
 with n the RANSAC inliers (0 below ``min_inliers``). A candidate names the goal when its score
-reaches ``threshold`` and its matches verified geometrically (colour alone never names it).
+reaches ``threshold`` and its matches verified geometrically, or when its score reaches
+``strong_threshold`` and beats every other mapped object's by ``margin``.
 Thresholds are tuned on development seeds only (docs/mapping.md, "Image goals").
 
 Bad goal pictures (not H×W×3, smaller than ``min_side_px``, blank) are refused with one clear line
@@ -55,6 +56,12 @@ class ImageGoalConfig:
     # Tuned on development seeds 1000-1002 with bench/bench_image_goal.py.
     threshold: float = 0.4
     frame_inlier_factor: float = 2.0
+    # ... or, without verification, when the best object's score reaches strong_threshold and beats
+    # every other mapped object's best score by margin (the goal stands out among what was seen).
+    # Tuned on development seed 1000 (GOAT, 4 episodes: the best-scoring object was the goal
+    # instance in 6 of 7 image subtasks at 0.48-0.78; the one wrong best scored 0.56).
+    strong_threshold: float = 0.58
+    margin: float = 0.1
     max_feature_candidates: int = 6  # per update, only the crops closest in colour get feature matching
     min_side_px: int = 32  # smaller goal pictures are refused
     min_contrast: float = 2.0  # grey-level std below this = a blank picture
@@ -351,9 +358,16 @@ class ImageGoalMatcher:
             best.object_id, best.score, best.inliers, best.colour, best.source = object_id, ev.score, ev.inliers, ev.colour, ev.source
 
     def accepted(self) -> ImageGoalMatch | None:
-        """The best verified match when it reaches the threshold (``verified`` holds only
-        geometrically verified evidence, so colour alone never names the goal)."""
+        """The match that names the goal: the best geometrically verified one reaching the threshold,
+        else the best one if it is strong and stands out from every other object by the margin."""
+        c = self.config
         v = self.verified
-        if v is not None and v.object_id is not None and v.score >= float(self.config.threshold):
+        if v is not None and v.object_id is not None and v.score >= float(c.threshold):
             return v
+        b = self.best
+        if b is None or b.object_id is None or b.score < float(c.strong_threshold):
+            return None
+        others = [score for oid, score in b.per_object.items() if oid != b.object_id]
+        if not others or b.score - max(others) >= float(c.margin):
+            return b
         return None
