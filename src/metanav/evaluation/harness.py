@@ -387,6 +387,10 @@ def run_evaluation(
     rundir.check_run_dir(out, config)  # a folder of another config fails before episodes are even loaded
     if episodes is None or episodes_version is None:
         episodes_version = current_fingerprint()
+    pool = config.eval.executor == "local" and int(config.eval.workers) > 1
+    if pool and isinstance(factory or DefaultFactory(), DefaultFactory):  # its imports overlap with the episodes'
+        threads = worker_setup.threads_per_worker(int(config.eval.workers))
+        worker_setup.start_fork_server(worker_setup.preload_modules(env_kind(config), str(config.reasoning.backend)), threads)
     episode_list = list(episodes) if episodes is not None else load_episodes(config)
     keys = [episode_key(ep) for ep in episode_list]
     if len(set(keys)) != len(keys):
@@ -412,6 +416,7 @@ def run_evaluation(
                     progress.update(recs)
     finally:
         progress.close()
+        worker_setup.stop_fork_server()  # also when nothing was pending or the run failed early
     records = sorted(
         (r for recs in finished.values() for r in recs), key=lambda r: (r.episode_index, r.subtask_index)
     )

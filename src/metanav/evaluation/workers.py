@@ -169,16 +169,39 @@ def pool_context(modules: list[str], threads: int) -> Iterator[multiprocessing.c
         from multiprocessing import forkserver
 
         ctx = multiprocessing.get_context("forkserver")
-        _stop_fork_server()  # one left by an earlier pool in this process holds older sources
-        ctx.set_forkserver_preload(list(modules))
-        forkserver.ensure_running()
+        if not fork_server_running():  # else: started by start_fork_server for this very run
+            ctx.set_forkserver_preload(list(modules))
+            forkserver.ensure_running()
         try:
             yield ctx
         finally:
-            _stop_fork_server()
+            stop_fork_server()
 
 
-def _stop_fork_server() -> None:
+def start_fork_server(modules: list[str], threads: int) -> None:
+    """Start the fork server now, so its imports overlap with the driver's own work (generating
+    the embedded episodes) instead of following it; :func:`pool_context` then uses it and
+    :func:`stop_fork_server` ends it. No-op where there is no fork server."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    from multiprocessing import forkserver
+
+    stop_fork_server()
+    with thread_environment(threads):
+        multiprocessing.get_context("forkserver").set_forkserver_preload(list(modules))
+        forkserver.ensure_running()
+
+
+def fork_server_running() -> bool:
+    from multiprocessing import forkserver
+
+    return getattr(getattr(forkserver, "_forkserver", None), "_forkserver_pid", None) is not None
+
+
+def stop_fork_server() -> None:
+    """End this process's fork server, if any (the next one imports the sources as they are then)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
     from multiprocessing import forkserver
 
     stop = getattr(getattr(forkserver, "_forkserver", None), "_stop", None)  # CPython >= 3.8
