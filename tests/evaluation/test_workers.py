@@ -75,3 +75,14 @@ def test_preload_lists_the_model_stack_only_for_the_offline_backend():
     assert "torch" in workers.preload_modules("embedded", "offline")
     assert "torch" not in workers.preload_modules("embedded", "openai")
     assert "metanav.envs.embedded" not in workers.preload_modules("habitat", "openai")
+
+
+@pytest.mark.skipif("forkserver" not in __import__("multiprocessing").get_all_start_methods(), reason="no fork server here")
+def test_fork_server_started_early_serves_the_pool_then_stops():
+    workers.start_fork_server(["numpy"], 1)
+    assert workers.fork_server_running()
+    with workers.pool_context(["numpy"], 1) as ctx, ProcessPoolExecutor(1, mp_context=ctx) as pool:
+        assert workers.fork_server_running()  # the early one, not a second
+        assert pool.submit(os.getpid).result() != os.getpid()
+    assert not workers.fork_server_running()
+    workers.stop_fork_server()  # stopping none is fine
