@@ -121,3 +121,22 @@ def test_compare_refuses_runs_that_differ(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "WARNING: runs differ in max_steps" in captured.err
     assert set(json.loads(captured.out)["mismatches"]) == {"protocol", "max_steps"}
+
+
+def test_compare_out_never_overwrites_a_run_folder(tmp_path, capsys):
+    import hashlib
+
+    _run(tmp_path / "a", "straight")
+    _run(tmp_path / "b", "detour", detour=(1.0, 5.0))
+
+    def digest(folder):
+        return {p.name: hashlib.md5(p.read_bytes()).hexdigest() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+    before = digest(tmp_path / "a")
+    assert main(["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "a")]) != 0
+    assert "run folder" in capsys.readouterr().err
+    assert digest(tmp_path / "a") == before
+    # a folder of its own works, and the same compare may rewrite what it wrote
+    for _ in range(2):
+        assert main(["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "cmp")]) == 0
+    assert (tmp_path / "cmp" / "compare.json").is_file()

@@ -153,6 +153,8 @@ def run(args: argparse.Namespace) -> int:
     from metanav.evaluation.paired import paired_markdown
     from metanav.evaluation.report import comparison_table, load_summary
 
+    if args.out:
+        check_compare_out(Path(args.out))  # before any work, so a refused folder is left untouched
     result = build_comparison(args.runs, args.reference, args.allow_mismatch)
     _warn(result["mismatches"])
     if args.json:
@@ -171,6 +173,23 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         _write_out(Path(args.out), result, rows, table, paired, conventions)
     return 0
+
+
+def check_compare_out(out: Path) -> None:
+    """Refuse an ``--out`` whose reports compare did not write: a run folder of ``eval``, an
+    ablate / sweep folder, or a folder with a report.md / report.html but no compare.json."""
+    from metanav.evaluation.rundir import (
+        CONFIG_FILE, EPISODES_FILE, EXPERIMENT_FILE, REPORT_FILE, RunDirError, check_out_path,
+    )
+
+    check_out_path(out)
+    if (out / CONFIG_FILE).is_file() or (out / EPISODES_FILE).is_file():
+        raise RunDirError(f"{out} is the run folder of one evaluation; give compare a folder of its own with --out")
+    if (out / EXPERIMENT_FILE).is_file():
+        raise RunDirError(f"{out} holds an ablate / sweep experiment; give compare a folder of its own with --out")
+    foreign = [name for name in (REPORT_FILE, "report.html") if (out / name).exists()]
+    if foreign and not (out / "compare.json").is_file():
+        raise RunDirError(f"{out} holds {', '.join(foreign)} that compare did not write; use another --out")
 
 
 def _write_out(out: Path, result: dict[str, Any], rows: list, table: str, paired: str, conventions: str) -> None:
