@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -232,12 +233,17 @@ def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--episodes", str(args.episodes),
            "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--workers", str(workers)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"{mode} run with {tree} failed:\n{proc.stderr[-3000:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1]), wall
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    # CPU seconds of the run's whole process tree (workers and fork server are reaped inside it)
+    result["cpu_s"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return result, wall
 
 
 def _load() -> str:
@@ -306,8 +312,9 @@ def main() -> None:
         print(f"\n2. {n} short GOAT episodes (2 subtasks, ≤ 6 steps), local workers, whole process timed")
         one, wall1 = _run_child(REPO, "workers", args, workers=1)
         two, wall2 = _run_child(REPO, "workers", args, workers=2)
-        print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s)")
-        print(f"  2 workers: {60.0 * n / wall2:6.2f} episodes/min ({wall2:.1f} s) → {wall1 / wall2:.2f}× ")
+        print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s wall, {one['cpu_s']:.1f} s CPU in all its processes)")
+        print(f"  2 workers: {60.0 * n / wall2:6.2f} episodes/min ({wall2:.1f} s wall, {two['cpu_s']:.1f} s CPU) → {wall1 / wall2:.2f}×")
+        print("  (when other processes hold the cores, 2 workers cannot get 2 of them: compare the CPU seconds)")
         print(f"  2-worker records equal to 1-worker: {one['records'] == two['records']}")
         print(f"  {_load()}")
     if "startup" not in args.skip:
