@@ -70,3 +70,18 @@ def test_goat_episode_against_the_fault_server_finishes_with_fallbacks_recorded(
     if fallbacks > 0.05 * calls:
         assert report.startswith("# ") and "WARNING:" in report.split("## Headline")[0]
         assert "WARNING:" in printed
+
+
+def test_a_dead_endpoint_with_offline_fallback_records_the_open_circuit(dead_url, tmp_path, monkeypatch, capsys):
+    """Preflight refuses a dead endpoint; allowed to go on, every call falls back fast and the
+    episode's records say that the circuit opened (not only how many calls fell back)."""
+    monkeypatch.setenv("METANAV_TEST_KEY", "k")
+    out = tmp_path / "run"
+    assert main(fault_run_args(dead_url, str(out))) != 0
+    assert not (out / "episodes.jsonl").exists()
+    capsys.readouterr()
+    assert main([*fault_run_args(dead_url, str(out)), "--allow-offline-fallback"]) == 0
+    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text(encoding="utf-8").splitlines()]
+    failures = [f for r in records for f in r["failures"]]
+    assert any(f.startswith("endpoint: circuit opened") for f in failures), failures
+    assert sum(r["fallback_answers"] for r in records) > 0

@@ -167,7 +167,8 @@ class MetaNavAgent:
             latency.setdefault(key, [])
         rep.latency_ms = latency
         fell_back = [f"{kind}: {n} call(s) fell back to the documented default" for kind, n in sorted(snap.fallback.items())]
-        rep.failures = list(self.log.failures) + fell_back
+        endpoint = [f"endpoint: {event}" for event in getattr(snap, "events", [])]  # circuit opened / closed
+        rep.failures = list(self.log.failures) + fell_back + endpoint
         rep.reflections = list(self.reflection.reflector.history[self._reflections_at_reset:])
         rep.image_goal = None if self.goal_picture.summary is None else dict(self.goal_picture.summary)
         return rep
