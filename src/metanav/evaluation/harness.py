@@ -420,10 +420,9 @@ def run_evaluation(
     records = sorted(
         (r for recs in finished.values() for r in recs), key=lambda r: (r.episode_index, r.subtask_index)
     )
-    summary = write_outputs(out, config, records, label or config.agent.name, episodes_version)
+    extra: dict[str, Any] = {}
     if config.eval.benchmark == "eqa" and config.agent.name != "blind":  # OpenEQA's blind row beside it
         from metanav.evaluation.blind import blind_llm_match
 
-        summary["blind_llm_match"] = blind_llm_match(config, episode_list, factory.make_backend)
-        rundir.write_json(out / rundir.SUMMARY_FILE, summary)
-    return summary
+        extra["blind_llm_match"] = blind_llm_match(config, episode_list, factory.make_backend)
+    return write_outputs(out, config, records, label or config.agent.name, episodes_version, extra=extra)

@@ -60,6 +60,9 @@ def _headline_table(s: dict[str, Any]) -> list[str]:
         block = h.get(key)
         if block and block.get("mean") is not None:
             lines.append(f"| {label} | {with_ci(block, scale)} | {block['episodes']} | {block['n']} |")
+    blind = s.get("blind_llm_match")
+    if blind is not None:  # OpenEQA's blind row: the same questions answered with zero steps, no map
+        lines.append(f"| LLM-Match of the blind agent (question only) | {blind:.1f} | same episodes | |")
     return lines
 
 
@@ -259,15 +262,20 @@ def render_report(
 
 
 def write_outputs(
-    out_dir: Path, config: Any, records: list[SubtaskRecord], label: str, episodes_version: str | None = None
+    out_dir: Path, config: Any, records: list[SubtaskRecord], label: str, episodes_version: str | None = None,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Write ``summary.json``, the report plots and ``report.md``; return the summary."""
+    """Write ``summary.json``, the report plots and ``report.md``; return the summary.
+
+    ``extra``: summary keys computed beside the records (e.g. EQA's ``blind_llm_match``), shown in
+    the reports too."""
     from metanav.viz.html import write_run_page
     from metanav.viz.plots import plot_calls, plot_goal_types
 
     out_dir = Path(out_dir)
     summary = summarize(records, config, label)
     summary["episodes_code_version"] = episodes_version
+    summary.update(extra or {})
     rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)
     pictures: list[str] = []
     pics = out_dir / rundir.PICTURES_DIR
@@ -302,7 +310,7 @@ def comparison_table(rows: Sequence[tuple[str, dict[str, Any]]], first_header: s
             if g not in goal_types and not is_eqa:
                 goal_types.append(g)
     head = [first_header]
-    head += ["LLM-Match", "LLM-SPL"] if is_eqa else ["SR (%)", "SPL (%)"]
+    head += ["LLM-Match", "LLM-SPL", "blind LLM-Match"] if is_eqa else ["SR (%)", "SPL (%)"]
     head += [f"SR {g}" for g in goal_types] if len(goal_types) > 1 else []
     head += ["calls/ep", "revisit %", "redundancy", "episodes"]
     lines = [f"{name}: {s['fallback_warning']}" for name, s in rows if s.get("fallback_warning")]
@@ -312,7 +320,8 @@ def comparison_table(rows: Sequence[tuple[str, dict[str, Any]]], first_header: s
         h = s["headline"]
         cells = [name]
         if is_eqa:
-            cells += [with_ci(h["llm_match"], 1.0), with_ci(h["llm_spl"], 1.0)]
+            blind = s.get("blind_llm_match")
+            cells += [with_ci(h["llm_match"], 1.0), with_ci(h["llm_spl"], 1.0), "–" if blind is None else f"{blind:.1f}"]
         else:
             cells += [with_ci(h["success_rate"]), with_ci(h["spl"])]
         if len(goal_types) > 1:
