@@ -133,3 +133,35 @@ def test_an_unverified_match_must_be_strong_and_stand_out() -> None:
     assert matcher.accepted() is None
     matcher.best = ImageGoalMatch(3, c.strong_threshold - 0.01, 2, 0.9, "crop", {3: c.strong_threshold - 0.01})
     assert matcher.accepted() is None  # alone but not strong
+
+
+def test_the_harness_judges_whether_the_match_named_the_goal_instance() -> None:
+    """The record says which object the agent's match named and whether it is the goal instance
+    (goal category, centroid within 0.75 m of the goal's centre); the agent never learns it."""
+    from dataclasses import fields
+
+    from metanav.evaluation.records import SubtaskRecord
+    from metanav.evaluation.runner import _score_image_match
+    from metanav.types import GoalInstance, Subtask
+
+    goal = GoalInstance("lamp_3", "lamp", np.array([2.0, 0.8, 1.0]), [np.array([2.0, 0.0, 2.0])])
+    subtask = Subtask(GoalType.IMAGE, "lamp", [goal])
+
+    def record() -> SubtaskRecord:
+        required = {f.name: None for f in fields(SubtaskRecord) if f.default is f.default_factory}  # type: ignore[comparison-overlap]
+        return SubtaskRecord(**{**required, "path_length_m": 0.0, "steps": 0, "stopped": False,
+                                "revisit_rate": 0.0, "oscillations": 0})
+
+    cases = [
+        ({"score": 0.7, "object_id": 5, "category": "lamp", "centroid": [2.3, 0.9, 1.2], "accepted": True}, True),
+        ({"score": 0.7, "object_id": 6, "category": "side table", "centroid": [2.0, 0.3, 1.0], "accepted": True}, False),
+        ({"score": 0.6, "object_id": 7, "category": "lamp", "centroid": [6.0, 0.9, 1.0], "accepted": False}, False),
+    ]
+    for match, expected in cases:
+        r = record()
+        _score_image_match(r, subtask, match)
+        assert r.image_match_object == match["object_id"] and r.image_match_true_instance is expected
+        assert r.image_match_accepted is match["accepted"] and r.image_match_score == match["score"]
+    r = record()
+    _score_image_match(r, subtask, None)
+    assert r.image_match_score is None and r.image_match_true_instance is None

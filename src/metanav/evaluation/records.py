@@ -71,8 +71,9 @@ class SubtaskRecord:
     code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.version)
     # Image goals (agent matching the goal picture): the best match score, the map object it named
     # (its id and category in the agent's map), whether it reached the agent's threshold, and — judged
-    # here, never told to the agent — whether that object is the goal instance (its centroid within
-    # IMAGE_MATCH_RADIUS_M of the goal object's centre, floor distance). None: no match / not an image goal.
+    # here, never told to the agent — whether that object is the goal instance (the goal's category and
+    # its centroid within runner.IMAGE_MATCH_RADIUS_M of the goal object's centre, floor distance).
+    # None: no match / not an image goal.
     image_match_score: float | None = None
     image_match_object: int | None = None
     image_match_category: str | None = None

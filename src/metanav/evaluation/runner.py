@@ -223,7 +223,7 @@ def _run_subtask(
     return record
 
 
-IMAGE_MATCH_RADIUS_M = 0.75  # a matched map object this close (floor) to the goal object's centre is it
+IMAGE_MATCH_RADIUS_M = 0.75  # a matched map object of the goal's category this close (floor) to its centre is it
 
 
 def _score_image_match(record: SubtaskRecord, subtask: Subtask, match: dict[str, Any] | None) -> None:
@@ -237,7 +237,10 @@ def _score_image_match(record: SubtaskRecord, subtask: Subtask, match: dict[str,
     centroid = match.get("centroid")
     if centroid is not None and subtask.goals:
         goal = np.asarray(subtask.goals[0].position, dtype=np.float64)
-        record.image_match_true_instance = bool(np.linalg.norm(np.asarray(centroid)[[0, 2]] - goal[[0, 2]]) <= IMAGE_MATCH_RADIUS_M)
+        near = float(np.linalg.norm(np.asarray(centroid)[[0, 2]] - goal[[0, 2]])) <= IMAGE_MATCH_RADIUS_M
+        # the object a goal stands on (a lamp's side table) is near too: the category must agree
+        same_kind = record.image_match_category in (None, subtask.category, *subtask.goals[0].children_categories)
+        record.image_match_true_instance = bool(near and same_kind)
 
 
 def _score_answer(
