@@ -86,3 +86,31 @@ def test_fork_server_started_early_serves_the_pool_then_stops():
         assert pool.submit(os.getpid).result() != os.getpid()
     assert not workers.fork_server_running()
     workers.stop_fork_server()  # stopping none is fine
+
+
+def _report_sigint_handler(queue) -> None:
+    import signal
+
+    queue.put(signal.getsignal(signal.SIGINT) == signal.SIG_IGN)
+
+
+def test_children_started_in_the_guard_ignore_ctrl_c_and_the_driver_keeps_its_handler():
+    """Ctrl-C must reach only the driver (one line, records kept), not every worker (tracebacks)."""
+    import multiprocessing
+    import signal
+
+    from metanav.evaluation.workers import children_ignore_sigint
+
+    before = signal.getsignal(signal.SIGINT)
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    with children_ignore_sigint():
+        child = ctx.Process(target=_report_sigint_handler, args=(queue,))
+        child.start()
+    assert signal.getsignal(signal.SIGINT) is before
+    assert queue.get(timeout=60) is True
+    child.join(timeout=60)
+    unguarded = ctx.Process(target=_report_sigint_handler, args=(queue,))
+    unguarded.start()
+    assert queue.get(timeout=60) is False
+    unguarded.join(timeout=60)

@@ -22,7 +22,7 @@ import os
 import random
 import sys
 from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -311,15 +311,15 @@ def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Se
     with worker_setup.pool_context(preload, threads) as ctx, ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init_pool_worker, initargs=init
     ) as pool:
-        futures = {pool.submit(_run_in_pool_worker, i, ep) for i, ep in pending}
+        with worker_setup.children_ignore_sigint():  # the pool starts its workers on submit
+            futures = {pool.submit(_run_in_pool_worker, i, ep) for i, ep in pending}
         try:
-            while futures:
-                done, futures = wait(futures, return_when=FIRST_EXCEPTION)
+            while futures:  # each episode as it finishes, so the driver appends it to the log at once
+                done, futures = wait(futures, return_when=FIRST_COMPLETED)
                 for fut in done:
                     yield fut.result()
         finally:
-            for fut in futures:
-                fut.cancel()
+            pool.shutdown(wait=False, cancel_futures=True)  # Ctrl-C or a failed episode: start no more
 
 
 def _run_ray(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:

@@ -20,7 +20,9 @@ from __future__ import annotations
 import multiprocessing
 import multiprocessing.context
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -171,12 +173,29 @@ def pool_context(modules: list[str], threads: int) -> Iterator[multiprocessing.c
         ctx = multiprocessing.get_context("forkserver")
         if not fork_server_running():  # else: started by start_fork_server for this very run
             ctx.set_forkserver_preload(list(modules))
-            forkserver.ensure_running()
+            with children_ignore_sigint():
+                forkserver.ensure_running()
         try:
             yield ctx
         finally:
             stop_fork_server()
 
+
+
+@contextmanager
+def children_ignore_sigint() -> Iterator[None]:
+    """Start child processes (the fork server, pool workers) with SIGINT ignored, then restore the
+    driver's handler. An ignored signal stays ignored across fork and exec, so Ctrl-C reaches the
+    driver alone: it prints one line and stops the pool, instead of every worker printing a
+    ``KeyboardInterrupt`` traceback (the driver owns the run folder; workers only compute)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 def start_fork_server(modules: list[str], threads: int) -> None:
     """Start the fork server now, so its imports overlap with the driver's own work (generating
@@ -187,7 +206,7 @@ def start_fork_server(modules: list[str], threads: int) -> None:
     from multiprocessing import forkserver
 
     stop_fork_server()
-    with thread_environment(threads):
+    with thread_environment(threads), children_ignore_sigint():
         multiprocessing.get_context("forkserver").set_forkserver_preload(list(modules))
         forkserver.ensure_running()
 
