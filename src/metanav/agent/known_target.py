@@ -22,8 +22,8 @@ from metanav.agent.geometry import (
     floor_distance,
     line_of_sight,
     next_waypoint,
-    step_polyline,
     path_reaches,
+    step_polyline,
     unexplored,
 )
 from metanav.agent.subtask import Finish, StepState, SubtaskLog

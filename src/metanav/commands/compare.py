@@ -179,7 +179,12 @@ def check_compare_out(out: Path) -> None:
     """Refuse an ``--out`` whose reports compare did not write: a run folder of ``eval``, an
     ablate / sweep folder, or a folder with a report.md / report.html but no compare.json."""
     from metanav.evaluation.rundir import (
-        CONFIG_FILE, EPISODES_FILE, EXPERIMENT_FILE, REPORT_FILE, RunDirError, check_out_path,
+        CONFIG_FILE,
+        EPISODES_FILE,
+        EXPERIMENT_FILE,
+        REPORT_FILE,
+        RunDirError,
+        check_out_path,
     )
 
     check_out_path(out)

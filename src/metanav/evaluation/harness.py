@@ -29,9 +29,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from metanav.config import ConfigError, MetaNavConfig
+from metanav.envs.config import check_motion
 from metanav.evaluation import rundir
 from metanav.evaluation import workers as worker_setup
-from metanav.envs.config import check_motion
 from metanav.evaluation.protocols import check_protocol
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.runner import JudgeFn, episode_key, goal_points, run_episode
@@ -174,9 +174,8 @@ class DefaultFactory:
 
     def make_agent(self, config: MetaNavConfig, env: Any, backend: Any, seed: int) -> Any:
         from metanav.agent import build_agent
-        from metanav.perception import build_perception
-
         from metanav.evaluation.vocabulary import benchmark_vocabulary
+        from metanav.perception import build_perception
 
         # two channels: the semantic sensor's id -> category table (gt perception names ids with it)
         # and the benchmark's fixed vocabulary (what any detection may be called; never the scene's)

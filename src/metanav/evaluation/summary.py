@@ -16,8 +16,8 @@ import numpy as np
 
 from metanav.evaluation import failure_causes, metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.vocabulary import describe_vocabulary
 from metanav.evaluation.runner import MODEL_COMPONENTS
+from metanav.evaluation.vocabulary import describe_vocabulary
 from metanav.reasoning.health import fallback_warning
 
 # Paper Table 6 rows; always present in ``latency_ms`` (None when a run reported no such timing).
