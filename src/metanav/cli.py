@@ -128,9 +128,21 @@ def describe_os_error(exc: OSError) -> str:
     return f"{reason}: {path}"
 
 
+def parse_command_line(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse ``argv``, taking ``key=value`` overrides wherever they stand: argparse alone refuses one
+    that follows an option (``eval --out X agent.max_steps=30``) as an unrecognized argument."""
+    args, extra = parser.parse_known_args(argv)
+    stray = [a for a in extra if a.startswith("-") or "=" not in a or not hasattr(args, "overrides")]
+    if stray:
+        parser.error(f"unrecognized arguments: {' '.join(stray)}")
+    if extra:
+        args.overrides = [*args.overrides, *extra]
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parse_command_line(parser, argv)
     prefix = f"metanav {args.command}"
     try:
         return int(args._run(args) or 0)

@@ -139,6 +139,19 @@ def test_print_config_prints_the_resolved_config(capsys, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+def test_overrides_may_stand_between_and_after_options(capsys, tmp_path):
+    rc, out, err = _run(capsys, "eval", "planner.alpha=0.25", "--out", str(tmp_path / "x"), "agent.max_steps=7",
+                        "--episodes", "3", "--print-config")
+    assert rc == 0, err
+    config = from_yaml(out)
+    assert config.planner.alpha == 0.25 and config.agent.max_steps == 7 and config.eval.episodes == 3
+    rc, _, err = _run(capsys, "eval", "--out", str(tmp_path / "x"), "--no-such-flag", "--print-config")
+    assert rc == 2 and "unrecognized arguments: --no-such-flag" in err
+    rc, _, err = _run(capsys, "eval", "--out", str(tmp_path / "x"), "stray", "--print-config")
+    assert rc == 2 and "'stray' is not of the form key=value" in err
+    assert not (tmp_path / "x").exists()
+
+
 def test_dry_run_checks_everything_and_writes_nothing(capsys, tmp_path):
     out_dir = tmp_path / "run"
     rc, out, err = _run(capsys, "eval", "--dry-run", "--episodes", "2", "--out", str(out_dir), "sim.max_rooms=5")
