@@ -110,9 +110,9 @@ def test_registry_builds_this_backend_lazily(tmp_path: Path) -> None:
 # --------------------------------------------------------------------------------------------------
 
 
-def test_vocabulary_from_config_or_category_table() -> None:
+def test_vocabulary_comes_from_config_never_from_the_scene_table() -> None:
     table = {7: "Sofa", 3: "chair", 5: "wall", 9: "chair", 2: "tv  monitor"}
-    assert build_vocabulary([], table, ["wall", "floor"]) == ["tv monitor", "chair", "Sofa"]
+    assert build_vocabulary([], table, ["wall", "floor"]) == []  # the scene's own table is never the vocabulary
     assert build_vocabulary(["bed", "Bed", " lamp "], table, ["wall"]) == ["bed", "lamp"]
     assert build_vocabulary([], None) == []
     with pytest.raises(TypeError):

@@ -58,16 +58,13 @@ def check_weights_file(path: str, key: str, example: str) -> Path:
 def build_vocabulary(
     configured: Sequence[str], categories: dict[int, str] | None, ignore: Iterable[str] = ()
 ) -> list[str]:
-    """The open-vocabulary class list: the configured names, else the category table's (deduplicated,
-    ``ignore_categories`` such as walls removed, order kept: first occurrence, sorted by instance id)."""
+    """The open-vocabulary class list: the configured (benchmark) names, deduplicated, with
+    ``ignore_categories`` such as walls removed, order kept. ``categories`` (the semantic sensor's
+    table of the scene being run) is never a source: prompting the detector with exactly the
+    categories present in this house would tell it what to look for (docs/conventions.md)."""
+    del categories  # kept in the signature: the perception factory passes it to every backend
     skip = {c.strip().lower() for c in ignore}
-    source: Iterable[str]
-    if configured:
-        source = configured
-    elif categories:
-        source = (categories[k] for k in sorted(categories))
-    else:
-        return []
+    source: Iterable[str] = configured or []
     out: list[str] = []
     seen: set[str] = set()
     for name in source:
