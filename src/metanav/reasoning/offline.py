@@ -77,10 +77,6 @@ COLOR_WORDS = frozenset(
     ("white", "black", "grey", "gray", "brown", "beige", "red", "blue", "green", "yellow", "orange", "pink", "purple",
      "teal", "cream", "silver", "navy", "olive", "gold", "dark", "light")
 )
-NUMBER_WORDS = {
-    w: i
-    for i, w in enumerate(("zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten", "eleven", "twelve"))
-}
 _STOP = frozenset(
     ("a", "an", "the", "of", "to", "in", "on", "at", "is", "are", "was", "were", "be", "this", "that", "there", "it",
      "its", "with", "and", "or", "for", "by", "from", "what", "which")
