@@ -22,12 +22,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config, interrupted, print_configs
+    from metanav.evaluation.cli_options import build_config, plan_or_run, print_configs
     from metanav.evaluation.experiments import (
         ABLATION_VARIANTS,
         check_combined_dir,
         parse_values,
-        run_many,
         write_combined,
     )
 
@@ -39,16 +38,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     labels = [ABLATION_VARIANTS.get(v, v) for v in variants]
     check_combined_dir(out, "ablate", labels)
-    if args.dry_run:
-        from metanav.evaluation.plan import plan_runs
-
-        for plan in plan_runs(items):
-            print(plan.describe())
+    summaries = plan_or_run(items, args.dry_run)
+    if summaries is None:
         return 0
-    try:
-        summaries = run_many(items)
-    except KeyboardInterrupt:
-        raise interrupted([folder for _, _, folder in items]) from None
     rows = list(zip(labels, summaries))
     table = write_combined(out, f"Ablation on {args.benchmark} ({args.preset} preset)", rows, "architecture variant",
                            kind="ablate")

@@ -23,11 +23,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config, interrupted, print_configs
+    from metanav.evaluation.cli_options import build_config, plan_or_run, print_configs
     from metanav.evaluation.experiments import (
         check_combined_dir,
         parse_values,
-        run_many,
         sweep_key,
         write_combined,
     )
@@ -44,18 +43,11 @@ def run(args: argparse.Namespace) -> int:
         return 0
     kind = f"sweep:{key}"
     check_combined_dir(out, kind, [label for label, _, _ in items])
-    if args.dry_run:
-        from metanav.evaluation.plan import plan_runs
-
-        for plan in plan_runs(items):
-            print(plan.describe())
-        return 0
     from metanav.viz.plots import plot_sensitivity
 
-    try:
-        summaries = run_many(items)
-    except KeyboardInterrupt:
-        raise interrupted([folder for _, _, folder in items]) from None
+    summaries = plan_or_run(items, args.dry_run)
+    if summaries is None:
+        return 0
     plot_sensitivity(args.param, values, summaries, out / f"sensitivity_{args.param}.png")
     rows = [(label, s) for (label, _, _), s in zip(items, summaries)]
     table = write_combined(

@@ -134,6 +134,24 @@ def interrupted(folders: Sequence[Path]) -> KeyboardInterrupt:
     )
 
 
+def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool) -> list[dict] | None:
+    """The runs of an ablate / sweep: with ``--dry-run`` print what each would do and return None;
+    else run them all (:func:`metanav.evaluation.experiments.run_many`) and return their summaries,
+    turning Ctrl-C into the one line of :func:`interrupted`."""
+    if dry_run:
+        from metanav.evaluation.plan import plan_runs
+
+        for plan in plan_runs(items):
+            print(plan.describe())
+        return None
+    from metanav.evaluation.experiments import run_many
+
+    try:
+        return run_many(items)
+    except KeyboardInterrupt:
+        raise interrupted([folder for _, _, folder in items]) from None
+
+
 def default_out(kind: str, args: argparse.Namespace, name: str) -> Path:
     """``outputs/<kind>/<benchmark>-<name>``: a stable default, so re-running resumes."""
     return Path("outputs") / kind / f"{args.benchmark}-{name}"
