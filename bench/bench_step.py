@@ -10,8 +10,11 @@ speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
    the offline model calls (MiniLM frontier scoring, target checks, rules) and the rest of the
    agent and the harness. The two runs' records (trajectories, successes, calls, decisions) are
    compared: equal code on the agent side must give equal records, unless the simulator changed.
-2. **1 vs 2 workers**: episodes per minute on ``--worker-episodes`` short episodes (2 subtasks, 6
-   steps), each run a fresh process timed from its start (imports, start-up and all).
+2. **1 vs 2 workers**: episodes per minute on ``--worker-episodes`` episodes of 2 subtasks and at
+   most ``--worker-steps`` steps each (default 6: short, so fixed costs weigh most; pass e.g. 30
+   for episodes closer to real ones), each run a fresh process timed from its start (imports,
+   start-up and all). The fixed cost both runs pay once — importing torch and the rest before the
+   first episode — caps the speed-up of short runs below 2×; its size, solved from the two runs (wall = fixed + work / workers), is printed.
 3. **Start-up per worker**: process start → ready for its first episode (model loaded), in a
    2-worker pool, now and at the reference.
 
@@ -166,7 +169,7 @@ def _child_workers(args: argparse.Namespace) -> None:
     from metanav.evaluation.harness import run_evaluation
 
     cfg = load_config("fast", "metanav", [
-        "eval.benchmark=goat", f"eval.episodes={args.worker_episodes}", "agent.max_steps=6",
+        "eval.benchmark=goat", f"eval.episodes={args.worker_episodes}", f"agent.max_steps={args.worker_steps}",
         "sim.goat_min_subtasks=2", "sim.goat_max_subtasks=2", f"eval.workers={args.workers}",
         "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false",
     ])
@@ -232,7 +235,8 @@ def _ready_report_task(_: int) -> dict[str, float]:
 def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1) -> tuple[dict, float]:
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--episodes", str(args.episodes),
-           "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--workers", str(workers)]
+           "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--worker-steps", str(args.worker_steps),
+           "--workers", str(workers)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
@@ -284,6 +288,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=2)
     parser.add_argument("--max-steps", type=int, default=12)
     parser.add_argument("--worker-episodes", type=int, default=6)
+    parser.add_argument("--worker-steps", type=int, default=6, help="steps per subtask in part 2")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--skip", choices=("steps", "workers", "startup"), action="append", default=[])
     parser.add_argument("--child", choices=("steps", "workers", "startup"), help=argparse.SUPPRESS)
@@ -309,11 +314,14 @@ def main() -> None:
         print(f"  {_load()}")
     if "workers" not in args.skip:
         n = args.worker_episodes
-        print(f"\n2. {n} short GOAT episodes (2 subtasks, ≤ 6 steps), local workers, whole process timed")
+        print(f"\n2. {n} GOAT episodes (2 subtasks, ≤ {args.worker_steps} steps), local workers, whole process timed")
         one, wall1 = _run_child(REPO, "workers", args, workers=1)
         two, wall2 = _run_child(REPO, "workers", args, workers=2)
         print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s wall, {one['cpu_s']:.1f} s CPU in all its processes)")
         print(f"  2 workers: {60.0 * n / wall2:6.2f} episodes/min ({wall2:.1f} s wall, {two['cpu_s']:.1f} s CPU) → {wall1 / wall2:.2f}×")
+        fixed = 2.0 * wall2 - wall1  # wall = fixed + work / workers, solved from the two runs
+        print(f"  fixed cost paid once per run (imports before the first episode), solved from the two: {fixed:.1f} s;"
+              f" the episodes alone: {max(wall1 - fixed, 0.0):.1f} s vs {max(wall2 - fixed, 0.0):.1f} s")
         print("  (when other processes hold the cores, 2 workers cannot get 2 of them: compare the CPU seconds)")
         print(f"  2-worker records equal to 1-worker: {one['records'] == two['records']}")
         print(f"  {_load()}")
