@@ -12,7 +12,7 @@ from metanav.geometry import camera_to_world, quat_from_yaw
 from metanav.sim.config import SimConfig
 from metanav.sim.goals import object_samples
 from metanav.sim.house import House, Room, _walls
-from metanav.sim.render import Renderer
+from metanav.sim.render import Renderer, camera_rays
 from metanav.types import CameraIntrinsics
 
 
@@ -163,7 +163,7 @@ def test_instances_of_one_category_look_different(small_world):
 def test_a_moved_object_keeps_its_pattern(small_world):
     """Solid texturing in the object's own frame: the same local point has the same colour wherever
     the instance stands and however it is turned (seen straight down, so the light is the same)."""
-    from metanav.sim.render import _LIGHT, _shade_surfaces
+    from metanav.sim.render import _LIGHT, _shade_views
 
     st = small_world.mesh.surfaces
     patterned = [s for s in range(len(st.pattern)) if int(st.pattern[s]) != 0][:12]
@@ -177,16 +177,16 @@ def test_a_moved_object_keeps_its_pattern(small_world):
             world = np.c_[c * local[:, 0] + sn * local[:, 2], local[:, 1], -sn * local[:, 0] + c * local[:, 2]] + origin
             frame = st.frame.copy()
             frame[s] = [*origin, c, sn]
-            seen = []
-            for point in world:  # a camera 1 m straight above each point
-                out = _shade_surfaces(
-                    (point + [0.0, 1.0, 0.0]).astype(np.float32), np.float32([[0, -1, 0]]), np.ones(1, np.float32),
-                    np.float32([[0, 1, 0]]), np.zeros(1, np.int64), np.ones(1, bool), np.ones(1, np.float32),
-                    np.full(1, s, np.int32), np.float32([[180, 150, 120]]), st.pattern, st.tint, st.period,
-                    st.param, st.seed, frame,
-                    _LIGHT.astype(np.float32),
-                )
-                seen.append(out[0].astype(int))
+            n = len(world)  # one one-pixel view per point, from a camera 1 m straight above it
+            rgb = np.zeros((n, 3), np.uint8)
+            _shade_views(
+                (world + [0.0, 1.0, 0.0]).astype(np.float32), np.tile(np.float32([0, 0, 0, 0, -1, 0]), (n, 1)),
+                np.ones(1, np.float32), np.ones(n, np.float32), np.zeros(n, np.uint32), np.tile(np.float32([0, 1, 0]), (n, 1)),
+                np.float32(10.0), True, np.zeros(1, np.int32), np.full(1, s, np.int32), np.float32([[180, 150, 120]]),
+                st.pattern, st.tint, st.period, st.param, st.seed, frame, _LIGHT.astype(np.float32),
+                rgb, np.empty(n, np.float32), np.empty(n, np.int32),
+            )
+            seen = rgb.astype(int)
             colours.append(np.array(seen))
         assert np.abs(colours[0] - colours[1]).max() <= 1 and np.abs(colours[0] - colours[2]).max() <= 1
         assert len(np.unique(colours[0], axis=0)) > 1  # and it is a pattern, not one colour
@@ -195,3 +195,28 @@ def test_a_moved_object_keeps_its_pattern(small_world):
 def test_unknown_shading_is_refused(small_world):
     with pytest.raises(ValueError, match="shading"):
         Renderer(small_world.house, small_world.mesh, shading="glossy")
+
+
+def test_batched_views_are_bit_identical_to_single_views(small_world):
+    """One ray cast for a step's views changes nothing: RGB, depth and ids equal view-by-view renders,
+    for both shadings and a depth limit that float32 cannot hold exactly (compared as numpy did)."""
+    k = CameraIntrinsics.from_hfov(40, 28, 100.0)
+    points = small_world.navmap.navigable_points()
+    poses = [camera_to_world(points[(i * 7919) % len(points)], quat_from_yaw(i * 2.1), 1.5, -10.0 * i)
+             for i in range(3)]
+    for renderer in (small_world.renderer, Renderer(small_world.house, small_world.mesh, shading="flat")):
+        for max_depth in (10.0, 2.3, 0.1 * 17):
+            batched = renderer.render_views(poses, k, max_depth)
+            assert len(batched) == len(poses)
+            for pose, views in zip(poses, batched):
+                single = renderer.render(pose, k, max_depth)
+                for a, b in zip(views, single):
+                    assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b)
+    rgb, depth, inst = small_world.renderer.render(poses[0], k, 2.3)
+    hit = small_world.renderer.cast(camera_rays(poses[0], k).reshape(-1, 6))
+    t = hit["t_hit"].reshape(depth.shape)
+    assert np.array_equal(depth, np.where(np.isfinite(t) & (t <= 2.3), t, 0.0).astype(np.float32))
+    prim = np.where(np.isfinite(t), hit["primitive_ids"].reshape(t.shape), 0).astype(np.int64)
+    assert np.array_equal(inst, np.where(np.isfinite(t), small_world.mesh.instance[prim], 0))
+    with pytest.raises(ValueError, match="at least one"):
+        small_world.renderer.render_views([], k, 10.0)

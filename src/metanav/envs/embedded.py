@@ -129,17 +129,21 @@ class EmbeddedEnv:
     def pose(self) -> Pose:
         return Pose.from_yaw(self._position.copy(), self._yaw)
 
-    def _view(self, yaw: float, index: int) -> Observation:
+    def _views(self, yaws: list[float]) -> list[Observation]:
+        """One observation per yaw, all rendered by one batched ray cast (identical to one at a time)."""
         world, _ = self._need()
-        agent = Pose.from_yaw(self._position.copy(), yaw)
-        t_wc = camera_to_world(agent.position, agent.rotation, float(self.sensor.height_m), float(self.sensor.tilt_deg))
-        rgb, depth, inst = world.renderer.render(t_wc, self.intrinsics, float(self.sensor.max_depth_m))
-        return Observation(rgb, depth, self.intrinsics, t_wc, agent, self._step, index, semantic=inst).validate()
+        if not yaws:
+            return []
+        agents = [Pose.from_yaw(self._position.copy(), yaw) for yaw in yaws]
+        poses = [camera_to_world(a.position, a.rotation, float(self.sensor.height_m), float(self.sensor.tilt_deg)) for a in agents]
+        views = world.renderer.render_views(poses, self.intrinsics, float(self.sensor.max_depth_m))
+        return [Observation(rgb, depth, self.intrinsics, t_wc, agent, self._step, index, semantic=inst).validate()
+                for index, (agent, t_wc, (rgb, depth, inst)) in enumerate(zip(agents, poses, views))]
 
     def observe(self, first: bool = False) -> list[Observation]:
         s = self.sensor
         count, spacing = (s.initial_views, s.initial_view_spacing_deg) if first else (s.views_per_step, s.view_spacing_deg)
-        return [self._view(self._yaw + math.radians(off), i) for i, off in enumerate(view_offsets_deg(int(count), float(spacing)))]
+        return self._views([self._yaw + math.radians(off) for off in view_offsets_deg(int(count), float(spacing))])
 
     # ---- acting -------------------------------------------------------------------------------------
     def execute(self, action: Action) -> StepResult:

@@ -12,10 +12,16 @@ pattern (:mod:`metanav.sim.materials`) at the hit point in the surface's own fra
 light as before (ambient + headlight + a fixed sun, dimmed slowly with distance), in one compiled
 pass over the pixels. ``shading="flat"`` keeps the earlier flat per-triangle colours (the reference
 ``bench/bench_sim.py`` times against). Depth and instance ids never depend on the shading.
+
+Several views of one step (:meth:`Renderer.render_views`) share one ray cast: their rays are stacked
+into one array, so Open3D starts its threads once per step, and one compiled pass then writes every
+view's depth, instance ids and colours from the hits. Each pixel is computed exactly as a view of its
+own would be (same float32 arithmetic, same order), so batched and single views are bit-identical.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -59,11 +65,18 @@ def _camera_directions(width: int, height: int, fx: float, fy: float, cx: float,
 def camera_rays(t_world_cam: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
     """(H, W, 6) rays [origin, direction] with camera-frame direction z = 1 (t_hit = z-depth)."""
     k = intrinsics
-    dirs, _ = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
     rays = np.empty((k.height, k.width, 6), dtype=np.float32)
-    rays[..., :3] = t_world_cam[:3, 3]
-    rays[..., 3:] = dirs @ t_world_cam[:3, :3].T.astype(np.float32)
+    _write_camera_rays(t_world_cam, k, rays)
     return rays
+
+
+def _write_camera_rays(t_world_cam: np.ndarray, intrinsics: CameraIntrinsics, out: np.ndarray) -> None:
+    """Fill ``out`` (H, W, 6) float32 with the rays of one camera; the directions are rotated straight
+    into it (no (H, W, 3) temporary; the same float32 product as ``dirs @ R.T``, checked bit for bit)."""
+    k = intrinsics
+    dirs, _ = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
+    out[..., :3] = t_world_cam[:3, 3]
+    np.matmul(dirs, t_world_cam[:3, :3].T.astype(np.float32), out=out[..., 3:])
 
 
 class Renderer:
@@ -88,35 +101,46 @@ class Renderer:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rgb uint8 HxWx3, depth float32 HxW z-depth in metres with 0 = no return or beyond
         ``max_depth_m``, instance ids int32 HxW with 0 = none / structure)."""
-        t_world_cam = check_pose_matrix(t_world_cam)
+        return self.render_views([t_world_cam], intrinsics, max_depth_m)[0]
+
+    def render_views(
+        self, poses: Sequence[np.ndarray], intrinsics: CameraIntrinsics, max_depth_m: float = 10.0
+    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """:meth:`render` for several ``T_world_cam`` of one camera model with one ray cast for all of
+        them: one (rgb, depth, instance ids) per pose, bit-identical to rendering each on its own."""
+        poses = [check_pose_matrix(p) for p in poses]
+        if not poses:
+            raise ValueError("render_views needs at least one camera pose")
         if not (max_depth_m > 0):
             raise ValueError(f"max_depth_m must be positive, got {max_depth_m}")
-        rays = camera_rays(t_world_cam, intrinsics)
-        hit = self.cast(rays)
-        t = hit["t_hit"]
-        valid = np.isfinite(t)
-        prim = np.where(valid, hit["primitive_ids"], 0).astype(np.int64)
-        depth = np.where(valid & (t <= max_depth_m), t, 0.0).astype(np.float32)
-        instance = np.where(valid, self.mesh.instance[prim], 0).astype(np.int32)
         k = intrinsics
+        count, h, w = len(poses), k.height, k.width
+        rays = np.empty((count, h, w, 6), dtype=np.float32)
+        for rays_of_view, pose in zip(rays, poses):
+            _write_camera_rays(pose, k, rays_of_view)
+        hit = self.cast(rays.reshape(-1, 6))
         _, norms = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
-        if self.shading == "flat":
-            rgb = self._shade(rays[..., 3:], norms, hit["primitive_normals"], prim, valid, t)
-        else:
-            rgb = self._shade_textured(t_world_cam[:3, 3], rays[..., 3:], norms, hit["primitive_normals"], prim, valid, t)
-        return rgb, depth, instance
-
-    def _shade_textured(self, eye: np.ndarray, dirs: np.ndarray, norms: np.ndarray, normals: np.ndarray,
-                        prim: np.ndarray, valid: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Procedural surface colour at each hit point × the light of :meth:`_shade`."""
-        h, w = t.shape
+        eyes = np.array([p[:3, 3] for p in poses], dtype=np.float32)
+        rgb = np.zeros((count, h, w, 3), dtype=np.uint8)
+        depth = np.empty((count, h, w), dtype=np.float32)
+        instance = np.empty((count, h, w), dtype=np.int32)
         st = self.mesh.surfaces
-        out = _shade_surfaces(
-            np.asarray(eye, dtype=np.float32), dirs.reshape(-1, 3), norms.reshape(-1), normals.reshape(-1, 3),
-            prim.reshape(-1), valid.reshape(-1), t.reshape(-1), self.mesh.surface, self._tri_rgb, st.pattern, st.tint,
+        textured = self.shading == "textured"
+        _shade_views(  # max depth as float32: numpy compared float32 depths with a Python float so (NEP 50)
+            eyes, rays.reshape(-1, 6), norms.reshape(-1), hit["t_hit"], hit["primitive_ids"], hit["primitive_normals"],
+            np.float32(max_depth_m), textured, self.mesh.instance, self.mesh.surface, self._tri_rgb, st.pattern, st.tint,
             st.period, st.param, st.seed, st.frame, _LIGHT.astype(np.float32),
+            rgb.reshape(-1, 3), depth.reshape(-1), instance.reshape(-1),
         )
-        return out.reshape(h, w, 3)
+        if not textured:
+            t = hit["t_hit"].reshape(count, h, w)
+            prims = hit["primitive_ids"].reshape(count, h, w)
+            normals = hit["primitive_normals"].reshape(count, h, w, 3)
+            for v in range(count):
+                valid = np.isfinite(t[v])
+                prim = np.where(valid, prims[v], 0).astype(np.int64)
+                rgb[v] = self._shade(rays[v, ..., 3:], norms, normals[v], prim, valid, t[v])
+        return [(rgb[v], depth[v], instance[v]) for v in range(count)]
 
     def _shade(self, dirs: np.ndarray, norms: np.ndarray, normals: np.ndarray, prim: np.ndarray,
                valid: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -167,33 +191,43 @@ class Renderer:
 
 
 @njit
-def _shade_surfaces(eye, dirs, norms, normals, prim, valid, t, tri_surface, tri_rgb, pattern, tint, period, param,
-                    seed, frame, light_dir):  # pragma: no cover - numba
-    """Per pixel: hit point → surface frame → pattern mix of the triangle's colour and its tint →
-    × light (see :meth:`Renderer._shade`).
+def _shade_views(eyes, rays, norms, t, prim_ids, normals, max_depth, textured, tri_instance, tri_surface, tri_rgb,
+                 pattern, tint, period, param, seed, frame, light_dir, rgb_out, depth_out,
+                 inst_out):  # pragma: no cover - numba
+    """One pass over the pixels of every view (view-major, as the rays were stacked): z-depth (0 = no
+    hit or beyond ``max_depth``), the hit triangle's instance id, and when ``textured`` the colour:
+    hit point → surface frame → pattern mix of the triangle's colour and its tint → × light (see
+    :meth:`Renderer._shade`). ``rgb_out`` arrives zeroed (misses stay black).
     Serial on purpose (parallel numba kernels stall on the two shared cores, see mapping/tsdf.py)."""
-    n = t.shape[0]
-    out = np.zeros((n, 3), dtype=np.uint8)
-    for i in range(n):
-        if not valid[i]:
-            continue
-        tri = prim[i]
-        s = tri_surface[tri]
-        ti = t[i]
-        dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
-        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
-        qx = eye[0] + ti * dx - frame[s, 0]
-        qy = eye[1] + ti * dy - frame[s, 1]
-        qz = eye[2] + ti * dz - frame[s, 2]
-        c, sn = frame[s, 3], frame[s, 4]
-        # world → surface frame: R_y(yaw)^T
-        lx, lz = c * qx - sn * qz, sn * qx + c * qz
-        lnx, lnz = c * nx - sn * nz, sn * nx + c * nz
-        f, g = pattern_value(pattern[s], lx, qy, lz, lnx, ny, lnz, period[s], param[s], seed[s])
-        head = abs(nx * dx + ny * dy + nz * dz) / norms[i]
-        sun = abs(nx * light_dir[0] + ny * light_dir[1] + nz * light_dir[2])
-        light = g * (0.3 + 0.45 * head + 0.25 * sun) / (1.0 + 0.02 * ti * norms[i])
-        for k in range(3):
-            v = tri_rgb[tri, k] * (1.0 + f * (tint[s, k] - 1.0)) * light
-            out[i, k] = 255 if v >= 255.0 else (0 if v <= 0.0 else int(v))
-    return out
+    per_view = norms.shape[0]
+    for v in range(eyes.shape[0]):
+        ex, ey, ez = eyes[v, 0], eyes[v, 1], eyes[v, 2]
+        for p in range(per_view):
+            i = v * per_view + p
+            ti = t[i]
+            if not np.isfinite(ti):
+                depth_out[i] = 0.0
+                inst_out[i] = 0
+                continue
+            depth_out[i] = ti if ti <= max_depth else 0.0
+            tri = prim_ids[i]
+            inst_out[i] = tri_instance[tri]
+            if not textured:
+                continue
+            s = tri_surface[tri]
+            dx, dy, dz = rays[i, 3], rays[i, 4], rays[i, 5]
+            nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+            qx = ex + ti * dx - frame[s, 0]
+            qy = ey + ti * dy - frame[s, 1]
+            qz = ez + ti * dz - frame[s, 2]
+            c, sn = frame[s, 3], frame[s, 4]
+            # world → surface frame: R_y(yaw)^T
+            lx, lz = c * qx - sn * qz, sn * qx + c * qz
+            lnx, lnz = c * nx - sn * nz, sn * nx + c * nz
+            f, g = pattern_value(pattern[s], lx, qy, lz, lnx, ny, lnz, period[s], param[s], seed[s])
+            head = abs(nx * dx + ny * dy + nz * dz) / norms[p]
+            sun = abs(nx * light_dir[0] + ny * light_dir[1] + nz * light_dir[2])
+            light = g * (0.3 + 0.45 * head + 0.25 * sun) / (1.0 + 0.02 * ti * norms[p])
+            for k in range(3):
+                val = tri_rgb[tri, k] * (1.0 + f * (tint[s, k] - 1.0)) * light
+                rgb_out[i, k] = 255 if val >= 255.0 else (0 if val <= 0.0 else int(val))
