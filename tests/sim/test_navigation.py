@@ -151,3 +151,29 @@ def test_every_door_is_passable(seed: int):
     world = world_for_config(seed, load_config("fast"))
     for door in world.house.doors:
         assert world.navmap.is_navigable(door.position), (seed, door)
+
+
+def test_narrow_band_moves_follow_the_whole_grid_paths(small_world):
+    """A move's narrow-band field gives the very path the whole-grid field gives (same cells, same
+    floats), near and far, including targets off the map that get snapped."""
+    nav = small_world.navmap
+    pts = nav.navigable_points()
+    rng = np.random.default_rng(7)
+    used_band = 0
+    for _ in range(12):
+        a = pts[rng.integers(len(pts))]
+        b = pts[rng.integers(len(pts))] + np.array([rng.uniform(-0.3, 0.3), 0.0, rng.uniform(-0.3, 0.3)])
+        if rng.random() < 0.5:  # a near target: the band stays small
+            b = a + np.array([rng.uniform(-1.5, 1.5), 0.0, rng.uniform(-1.5, 1.5)])
+        nav._fields.clear()
+        nav._banded.clear()
+        banded = nav.shortest_path(a, b)
+        used_band += int(len(nav._banded) == 1 and not nav._fields)  # else the band fell short: whole grid
+        nav._banded.clear()
+        target = b if nav.is_navigable(b) else nav.snap(b)
+        nav.distance_field([np.array([target[0], 0.0, target[2]])])  # whole grid, now cached
+        whole = nav.shortest_path(a, b)
+        assert (banded is None) == (whole is None)
+        if whole is not None:
+            assert len(banded) == len(whole) and all(np.array_equal(p, q) for p, q in zip(banded, whole))
+    assert used_band >= 5  # the near targets at least were walked on a band

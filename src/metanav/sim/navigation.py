@@ -9,6 +9,11 @@
 * **Geodesic distance** is a fast-marching distance field (scikit-fmm) from the goal cells over the
   navigable mask, cached per goal set. It is never shorter than the straight line (clamped, since
   a discretised field may undershoot by a few millimetres).
+* **Paths of a move** need the field only where it is below its value at the start: they march a
+  narrow band (scikit-fmm's ``narrow``, a bound from the straight-line distance) and fall back to
+  the whole grid when the start lies beyond it. Fast marching finalises cells in increasing distance,
+  so every value inside the band equals the whole-grid value bit for bit (tested), and the path is
+  the same.
 * **Shortest paths** descend that field cell by cell (every FMM value was computed from a smaller
   neighbour, so descent cannot get stuck) and are then string-pulled: a shortcut is only taken when
   every sample along it lies on navigable cells, so movement along a path never crosses a wall.
@@ -29,6 +34,8 @@ from metanav.sim.render import make_raycasting_scene
 
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 _FIELD_CACHE = 16  # ~1 MB each for a 150 m² house at 5 cm
+_BAND_SLACK = 1.5  # a move's band reaches this many times the straight-line distance (detours) ...
+_BAND_MARGIN_M = 2.0  # ... plus this much (around a wall or through a door)
 
 
 class NavMap:
@@ -69,6 +76,7 @@ class NavMap:
         _, idx = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
         self._nearest = idx
         self._fields: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._banded: OrderedDict[tuple, np.ndarray] = OrderedDict()  # narrow-band fields of moves
 
     # ---- construction ---------------------------------------------------------------------------
     def _cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
@@ -161,17 +169,38 @@ class NavMap:
         if key in self._fields:
             self._fields.move_to_end(key)
             return self._fields[key]
+        return _remember(self._fields, key, self._march(key, None))
+
+    def _march(self, key: tuple[tuple[int, int], ...], band_m: float | None) -> np.ndarray:
+        """Fast-marching field from the goal cells ``key``: over the whole grid, or only where the
+        distance is below ``band_m`` metres (inf beyond; values inside equal the whole grid's)."""
         phi = np.ones(self.shape)
         rows, cols = zip(*key)
         phi[list(rows), list(cols)] = -1.0
-        dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.resolution)
+        narrow = {} if band_m is None else {"narrow": float(band_m)}
+        dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.resolution, **narrow)
         field = np.ma.filled(dist, np.inf).astype(np.float64) + self.resolution / 2
         field[list(rows), list(cols)] = 0.0
         field[~self.navigable] = np.inf
-        self._fields[key] = field
-        if len(self._fields) > _FIELD_CACHE:
-            self._fields.popitem(last=False)
         return field
+
+    def _field_reaching(self, target: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
+        """A field from ``target`` that is exact wherever it is below its value at ``cell`` (all a
+        descent from ``cell`` reads): the whole-grid field when cached, else a narrow band that
+        reaches ``cell``, else the whole grid."""
+        key = self._snapped_cells([target])
+        if key in self._fields:
+            self._fields.move_to_end(key)
+            return self._fields[key]
+        banded = self._banded.get(key)
+        if banded is not None and np.isfinite(banded[cell]):
+            self._banded.move_to_end(key)
+            return banded
+        straight = float(np.hypot(*(self.to_world(cell) - self.to_world(key[0]))[[0, 2]]))
+        banded = self._march(key, _BAND_SLACK * straight + _BAND_MARGIN_M)
+        if np.isfinite(banded[cell]):
+            return _remember(self._banded, key, banded)
+        return self.distance_field([target])
 
     def geodesic_distance(self, start: np.ndarray, goals: list[np.ndarray]) -> float:
         """Shortest navigable distance from ``start`` to the nearest goal (inf if none reachable)."""
@@ -251,8 +280,8 @@ class NavMap:
             start = self.snap(start)
         goal = np.asarray(goal, dtype=np.float64).reshape(3)
         target = np.array([goal[0], 0.0, goal[2]]) if self.is_navigable(goal) else self.snap(goal)
-        field = self.distance_field([target])
         cell = self.to_cell(start)
+        field = self._field_reaching(target, cell)
         if not np.isfinite(field[cell]):
             return None
         cells = self._descend(field, cell)
@@ -363,3 +392,11 @@ class NavMap:
             if remaining <= 1e-12:
                 break
         return np.array([current[0], position[1], current[2]]), moved, False
+
+
+def _remember(cache: OrderedDict[tuple, np.ndarray], key: tuple, field: np.ndarray) -> np.ndarray:
+    """Keep ``field`` as the newest of at most ``_FIELD_CACHE`` entries of ``cache``."""
+    cache[key] = field
+    if len(cache) > _FIELD_CACHE:
+        cache.popitem(last=False)
+    return field
