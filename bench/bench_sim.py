@@ -8,14 +8,28 @@ Reference measured in the same run: a brute-force numpy ray–triangle intersect
 over every triangle, chunked) on the same house and camera, i.e. what rendering costs without
 Open3D's BVH. It is timed at a small image and reported per ray, so the comparison is rays/second.
 
-Run: ``.venv/bin/python bench/bench_sim.py`` (about a minute on 2 cores). Wall times depend on what
+Views and moves before/after: fresh processes alternate between this checkout and a reference
+checkout (``--reference``, default ``/tmp/metanav-sim-ref`` at 0f25916: one ray cast and one numpy
+pass per view, a whole-grid fast-marching field per move) and time a step's 3 views at 320² and
+1280² (one batched ``render_views`` call where the checkout has it) and 30 moves toward fresh
+waypoints 1–6 m away; digests of the outputs show both give the same images and positions.
+
+Run: ``.venv/bin/python bench/bench_sim.py [--reference DIR] [--rounds 3] [--only-compare]`` (about
+a minute on 2 cores, plus ~20 s per round). Wall times depend on what
 else runs on the machine; the CPU column (all threads of this process) much less so.
 """
 
 from __future__ import annotations
 
+import argparse
+import hashlib
+import json
+import os
 import resource
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -180,5 +194,114 @@ def main() -> None:
     print(f"  RSS now {rss_mb():.0f} MB")
 
 
+# --------------------------------------------------------------------------------------------------
+# Views and motion: this checkout against a reference checkout, in the same run
+# --------------------------------------------------------------------------------------------------
+
+DEFAULT_REFERENCE = Path("/tmp/metanav-sim-ref")
+REFERENCE_COMMIT = "0f25916"  # before the batched views and the narrow-band moves
+STEP_SIZES = (320, 1280)
+
+
+def _step_views(renderer: Renderer, poses: list[np.ndarray], k: CameraIntrinsics) -> list[tuple]:
+    """A step's views the way the embedded env renders them: one batched call where the checkout has
+    it (``render_views``), one call per view otherwise (the reference)."""
+    if hasattr(renderer, "render_views"):
+        return renderer.render_views(poses, k, 10.0)
+    return [renderer.render(p, k, 10.0) for p in poses]
+
+
+def _child_views() -> None:
+    """Times a step's 3 views at 320² and 1280² and a run of moves with fresh targets, in this
+    process's code (PYTHONPATH picks the checkout); prints one JSON line of ms and output digests."""
+    cfg = load_config("fast")
+    house = generate_house(0, cfg.sim)
+    mesh = build_scene_mesh(house)
+    renderer = Renderer(house, mesh)
+    nav = NavMap(house, cfg.sensor.agent_radius_m, cfg.sensor.agent_height_m, mesh=mesh)
+    start = nav.snap(house.rooms[1].center)
+    offsets = np.radians([-60.0, 0.0, 60.0])  # the fast preset's 3 views a step
+    poses = [camera_to_world(start, quat_from_yaw(0.7 + o), 1.5, -30.0) for o in offsets]
+    out: dict[str, object] = {}
+    for size in STEP_SIZES:
+        k = CameraIntrinsics.from_hfov(size, size, 120.0)
+        repeats = 5 if size == 320 else 2
+        ms, views = timed(lambda k=k: _step_views(renderer, poses, k), repeats)
+        out[f"step_{size}_ms"], out[f"step_{size}_cpu_ms"] = ms, CPU_MS[0]
+        digest = hashlib.sha256()
+        for arrays in views:
+            for a in arrays:
+                digest.update(np.ascontiguousarray(a).tobytes())
+        out[f"views_{size}_sha256"] = digest.hexdigest()
+    # moves toward a new waypoint 1-6 m away every step (a fresh field each, as the agent re-plans)
+    rng = np.random.default_rng(0)
+    pts = nav.navigable_points()
+    position, digest = start.copy(), hashlib.sha256()
+    wall, cpu = time.perf_counter(), time.process_time()
+    for _ in range(30):
+        near = pts[np.linalg.norm(pts - position, axis=1) < 6.0]
+        near = near[np.linalg.norm(near - position, axis=1) > 1.0]
+        target = near[rng.integers(len(near))] if len(near) else pts[rng.integers(len(pts))]
+        position, moved, blocked = nav.move_toward(position, target, float(cfg.sensor.max_step_m))
+        digest.update(np.r_[position, moved, float(blocked)].tobytes())
+    out["move_ms"] = (time.perf_counter() - wall) / 30 * 1000
+    out["move_cpu_ms"] = (time.process_time() - cpu) / 30 * 1000
+    out["moves_sha256"] = digest.hexdigest()
+    print(json.dumps(out))
+
+
+def _run_views_child(tree: Path) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child-views"]
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
+    if proc.returncode != 0:
+        raise SystemExit(f"views run with {tree} failed:\n{proc.stderr[-3000:]}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def compare_views(reference: Path, rounds: int) -> None:
+    """Views and motion now vs the reference checkout, alternating fresh processes (now, reference,
+    now, …) so both see the same load; medians over the rounds."""
+    here = Path(__file__).resolve().parents[1]
+    print(f"\n== a step's views and moves: this checkout vs {reference} (reference {REFERENCE_COMMIT}), "
+          f"{rounds} alternating rounds, load average {os.getloadavg()[0]:.1f}")
+    if not (reference / "src" / "metanav").is_dir():
+        print(f"  no reference checkout at {reference}: make one with\n"
+              f"    git worktree add --detach {reference} {REFERENCE_COMMIT}")
+        return
+    runs: dict[str, list[dict]] = {"now": [], "ref": []}
+    for _ in range(rounds):
+        runs["now"].append(_run_views_child(here))
+        runs["ref"].append(_run_views_child(reference))
+
+    def med(which: str, key: str) -> float:
+        return float(np.median([r[key] for r in runs[which]]))
+
+    print(f"  {'':26s} {'now wall':>9s} {'ref wall':>9s} {'now CPU':>9s} {'ref CPU':>9s} {'CPU ratio':>9s}  (ms)")
+    for size in STEP_SIZES:
+        for label, scale in ((f"{size}² per view", 3), (f"{size}² per 3-view step", 1)):
+            row = [med(w, f"step_{size}{c}_ms") / scale for c in ("", "_cpu") for w in ("now", "ref")]
+            print(f"  {label:26s} {row[0]:9.1f} {row[1]:9.1f} {row[2]:9.1f} {row[3]:9.1f} {row[3] / row[2]:8.2f}x")
+        same = {r[f"views_{size}_sha256"] for w in runs for r in runs[w]}
+        print(f"  {size}² RGB, depth and ids identical to the reference's: {len(same) == 1}")
+    row = [med(w, f"move{c}_ms") for c in ("", "_cpu") for w in ("now", "ref")]
+    print(f"  {'move (1-6 m waypoints)':26s} {row[0]:9.1f} {row[1]:9.1f} {row[2]:9.1f} {row[3]:9.1f} {row[3] / row[2]:8.2f}x")
+    same = {r["moves_sha256"] for w in runs for r in runs[w]}
+    print(f"  positions, distances and blocked flags of the 30 moves identical: {len(same) == 1}")
+    print(f"  load average at the end {os.getloadavg()[0]:.1f}")
+
+
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--reference", type=Path, default=DEFAULT_REFERENCE,
+                        help=f"checkout of the reference commit ({REFERENCE_COMMIT}) for the views/moves comparison")
+    parser.add_argument("--rounds", type=int, default=3, help="alternating now/reference processes")
+    parser.add_argument("--only-compare", action="store_true", help="skip the single-checkout figures")
+    parser.add_argument("--child-views", action="store_true", help=argparse.SUPPRESS)
+    cli = parser.parse_args()
+    if cli.child_views:
+        _child_views()
+    else:
+        if not cli.only_compare:
+            main()
+        compare_views(cli.reference, cli.rounds)

@@ -197,16 +197,21 @@ def test_unknown_shading_is_refused(small_world):
         Renderer(small_world.house, small_world.mesh, shading="glossy")
 
 
-def test_batched_views_are_bit_identical_to_single_views(small_world):
+@pytest.mark.parametrize("rays_per_cast", [1 << 19, 40 * 28 * 2])  # all views in one cast; casts of 2 views
+def test_batched_views_are_bit_identical_to_single_views(small_world, monkeypatch, rays_per_cast):
     """One ray cast for a step's views changes nothing: RGB, depth and ids equal view-by-view renders,
     for both shadings and a depth limit that float32 cannot hold exactly (compared as numpy did)."""
+    import metanav.sim.render as render_module
+
     k = CameraIntrinsics.from_hfov(40, 28, 100.0)
     points = small_world.navmap.navigable_points()
     poses = [camera_to_world(points[(i * 7919) % len(points)], quat_from_yaw(i * 2.1), 1.5, -10.0 * i)
              for i in range(3)]
     for renderer in (small_world.renderer, Renderer(small_world.house, small_world.mesh, shading="flat")):
         for max_depth in (10.0, 2.3, 0.1 * 17):
-            batched = renderer.render_views(poses, k, max_depth)
+            with monkeypatch.context() as patch:
+                patch.setattr(render_module, "MAX_RAYS_PER_CAST", rays_per_cast)
+                batched = renderer.render_views(poses, k, max_depth)
             assert len(batched) == len(poses)
             for pose, views in zip(poses, batched):
                 single = renderer.render(pose, k, max_depth)

@@ -132,8 +132,6 @@ class EmbeddedEnv:
     def _views(self, yaws: list[float]) -> list[Observation]:
         """One observation per yaw, all rendered by one batched ray cast (identical to one at a time)."""
         world, _ = self._need()
-        if not yaws:
-            return []
         agents = [Pose.from_yaw(self._position.copy(), yaw) for yaw in yaws]
         poses = [camera_to_world(a.position, a.rotation, float(self.sensor.height_m), float(self.sensor.tilt_deg)) for a in agents]
         views = world.renderer.render_views(poses, self.intrinsics, float(self.sensor.max_depth_m))

@@ -35,6 +35,9 @@ from metanav.types import CameraIntrinsics
 
 SHADINGS = ("textured", "flat")
 
+# views are cast together up to this many rays: stacking saves Open3D's per-call start-up, which
+# only matters for small views (at 1280² one view alone is 1.6 M rays and stacking measured no faster)
+MAX_RAYS_PER_CAST = 1 << 19
 _LIGHT = np.array([0.35, 0.85, 0.4]) / np.linalg.norm([0.35, 0.85, 0.4])  # a fixed "sun" for shape cues
 
 
@@ -118,12 +121,23 @@ class Renderer:
         rays = np.empty((count, h, w, 6), dtype=np.float32)
         for rays_of_view, pose in zip(rays, poses):
             _write_camera_rays(pose, k, rays_of_view)
-        hit = self.cast(rays.reshape(-1, 6))
         _, norms = _camera_directions(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
         eyes = np.array([p[:3, 3] for p in poses], dtype=np.float32)
         rgb = np.zeros((count, h, w, 3), dtype=np.uint8)
         depth = np.empty((count, h, w), dtype=np.float32)
         instance = np.empty((count, h, w), dtype=np.int32)
+        per_cast = max(1, MAX_RAYS_PER_CAST // (h * w))
+        for first in range(0, count, per_cast):
+            views = slice(first, min(first + per_cast, count))
+            self._render_group(eyes[views], rays[views], norms, max_depth_m, rgb[views], depth[views], instance[views])
+        return [(rgb[v], depth[v], instance[v]) for v in range(count)]
+
+    def _render_group(self, eyes: np.ndarray, rays: np.ndarray, norms: np.ndarray, max_depth_m: float,
+                      rgb: np.ndarray, depth: np.ndarray, instance: np.ndarray) -> None:
+        """One ray cast for views (V, H, W) of ``rays``, then one compiled pass writing their depth,
+        instance ids and (textured) colours into the given (zeroed ``rgb``) output views."""
+        count, h, w = depth.shape
+        hit = self.cast(rays.reshape(-1, 6))
         st = self.mesh.surfaces
         textured = self.shading == "textured"
         _shade_views(  # max depth as float32: numpy compared float32 depths with a Python float so (NEP 50)
@@ -140,7 +154,6 @@ class Renderer:
                 valid = np.isfinite(t[v])
                 prim = np.where(valid, prims[v], 0).astype(np.int64)
                 rgb[v] = self._shade(rays[v, ..., 3:], norms, normals[v], prim, valid, t[v])
-        return [(rgb[v], depth[v], instance[v]) for v in range(count)]
 
     def _shade(self, dirs: np.ndarray, norms: np.ndarray, normals: np.ndarray, prim: np.ndarray,
                valid: np.ndarray, t: np.ndarray) -> np.ndarray:
