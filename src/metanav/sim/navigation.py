@@ -21,6 +21,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -257,10 +258,13 @@ class NavMap:
             return False
         return bool(self.navigable[rows, cols].all())
 
-    def _string_pull(self, points: list[np.ndarray]) -> list[np.ndarray]:
+    def _string_pull(self, points: list[np.ndarray], max_length_m: float = math.inf) -> list[np.ndarray]:
+        """Greedy shortcuts along ``points``; each waypoint depends only on those before it, so
+        stopping once the waypoints cover ``max_length_m`` gives a prefix of the whole result."""
         out = [points[0]]
         i = 0
-        while i < len(points) - 1:
+        length = 0.0
+        while i < len(points) - 1 and length < max_length_m:
             j = i + 1
             step = 1
             while j + step < len(points) and self.segment_clear(points[i], points[j + step]):
@@ -268,13 +272,17 @@ class NavMap:
                 step = min(step * 2, 32)
             while j + 1 < len(points) and self.segment_clear(points[i], points[j + 1]):
                 j += 1
+            length += float(np.hypot(*(points[j][[0, 2]] - points[i][[0, 2]])))
             out.append(points[j])
             i = j
         return out
 
-    def shortest_path(self, start: np.ndarray, goal: np.ndarray) -> list[np.ndarray] | None:
+    def shortest_path(
+        self, start: np.ndarray, goal: np.ndarray, max_length_m: float = math.inf
+    ) -> list[np.ndarray] | None:
         """Waypoints (3D, y = 0) from ``start`` to the navigable point nearest ``goal``; None if the
-        goal cannot be reached. The first waypoint is ``start`` itself (snapped if off the map)."""
+        goal cannot be reached. The first waypoint is ``start`` itself (snapped if off the map).
+        With ``max_length_m``, only the first waypoints, until they cover at least that far (m)."""
         start = np.asarray(start, dtype=np.float64).reshape(3)
         if not self.is_navigable(start):
             start = self.snap(start)
@@ -290,7 +298,7 @@ class NavMap:
             pts.append(target)  # the exact target inside the goal cell (or its snapped centre)
         if len(pts) >= 2 and not self.segment_clear(pts[0], pts[1]):  # start off a cell centre: go via it
             pts.insert(1, self.to_world(cell))
-        return self._string_pull(pts)
+        return self._string_pull(pts, max_length_m)
 
     @staticmethod
     def path_length(points: list[np.ndarray]) -> float:
@@ -311,7 +319,8 @@ class NavMap:
         target = np.asarray(target, dtype=np.float64).reshape(3)
         snapped = target if self.is_navigable(target) else self.snap(target)
         blocked = float(np.hypot(*(snapped[[0, 2]] - target[[0, 2]]))) > max(self.agent_radius, self.resolution)
-        path = self.shortest_path(position, snapped)
+        # the walk reads only the path's first max_distance metres (one cell more, against rounding)
+        path = self.shortest_path(position, snapped, float(max_distance) + self.resolution)
         if path is None:
             return position.copy(), 0.0, True
         remaining = float(max_distance)
