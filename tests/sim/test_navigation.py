@@ -177,3 +177,21 @@ def test_narrow_band_moves_follow_the_whole_grid_paths(small_world):
         if whole is not None:
             assert len(banded) == len(whole) and all(np.array_equal(p, q) for p, q in zip(banded, whole))
     assert used_band >= 5  # the near targets at least were walked on a band
+
+
+def test_a_length_limited_path_is_a_prefix_of_the_whole_path(small_world):
+    nav = small_world.navmap
+    pts = nav.navigable_points()
+    rng = np.random.default_rng(11)
+    cut = 0
+    for _ in range(8):
+        a, b = pts[rng.integers(len(pts))], pts[rng.integers(len(pts))]
+        whole = nav.shortest_path(a, b)
+        part = nav.shortest_path(a, b, max_length_m=1.0)
+        assert (whole is None) == (part is None)
+        if whole is None:
+            continue
+        assert len(part) <= len(whole) and all(np.array_equal(p, q) for p, q in zip(part, whole))
+        assert len(part) == len(whole) or NavMap.path_length(part) >= 1.0  # cut only past 1 m
+        cut += int(len(part) < len(whole))
+    assert cut >= 1
