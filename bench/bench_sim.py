@@ -53,6 +53,7 @@ def rss_mb() -> float:
 
 
 CPU_MS: list[float] = []  # process CPU time (all threads) of the last timed() call, ms
+CPU_MIN_MS: list[float] = []  # the least CPU time of those calls, ms (the least disturbed by other load)
 
 
 def timed(fn, repeats: int) -> tuple[float, object]:
@@ -66,6 +67,7 @@ def timed(fn, repeats: int) -> tuple[float, object]:
         times.append((time.perf_counter() - t) * 1000)
         cpu.append((time.process_time() - c) * 1000)
     CPU_MS[:] = [float(np.median(cpu))]
+    CPU_MIN_MS[:] = [float(np.min(cpu))]
     return float(np.median(times)), out
 
 
@@ -225,9 +227,9 @@ def _child_views() -> None:
     out: dict[str, object] = {}
     for size in STEP_SIZES:
         k = CameraIntrinsics.from_hfov(size, size, 120.0)
-        repeats = 5 if size == 320 else 2
+        repeats = 15 if size == 320 else 3
         ms, views = timed(lambda k=k: _step_views(renderer, poses, k), repeats)
-        out[f"step_{size}_ms"], out[f"step_{size}_cpu_ms"] = ms, CPU_MS[0]
+        out[f"step_{size}_ms"], out[f"step_{size}_cpu_ms"], out[f"step_{size}_cpumin_ms"] = ms, CPU_MS[0], CPU_MIN_MS[0]
         digest = hashlib.sha256()
         for arrays in views:
             for a in arrays:
@@ -277,11 +279,13 @@ def compare_views(reference: Path, rounds: int) -> None:
     def med(which: str, key: str) -> float:
         return float(np.median([r[key] for r in runs[which]]))
 
-    print(f"  {'':26s} {'now wall':>9s} {'ref wall':>9s} {'now CPU':>9s} {'ref CPU':>9s} {'CPU ratio':>9s}  (ms)")
+    print(f"  {'':26s} {'now wall':>9s} {'ref wall':>9s} {'now CPU':>9s} {'ref CPU':>9s} {'ratio':>6s}"
+          f" {'now CPUmin':>10s} {'ref CPUmin':>10s} {'ratio':>6s}  (ms; medians of calls and rounds, CPU of all threads)")
     for size in STEP_SIZES:
         for label, scale in ((f"{size}² per view", 3), (f"{size}² per 3-view step", 1)):
-            row = [med(w, f"step_{size}{c}_ms") / scale for c in ("", "_cpu") for w in ("now", "ref")]
-            print(f"  {label:26s} {row[0]:9.1f} {row[1]:9.1f} {row[2]:9.1f} {row[3]:9.1f} {row[3] / row[2]:8.2f}x")
+            row = [med(w, f"step_{size}{c}_ms") / scale for c in ("", "_cpu", "_cpumin") for w in ("now", "ref")]
+            print(f"  {label:26s} {row[0]:9.1f} {row[1]:9.1f} {row[2]:9.1f} {row[3]:9.1f} {row[3] / row[2]:5.2f}x"
+                  f" {row[4]:10.1f} {row[5]:10.1f} {row[5] / row[4]:5.2f}x")
         same = {r[f"views_{size}_sha256"] for w in runs for r in runs[w]}
         print(f"  {size}² RGB, depth and ids identical to the reference's: {len(same) == 1}")
     row = [med(w, f"move{c}_ms") for c in ("", "_cpu") for w in ("now", "ref")]

@@ -13,9 +13,10 @@ light as before (ambient + headlight + a fixed sun, dimmed slowly with distance)
 pass over the pixels. ``shading="flat"`` keeps the earlier flat per-triangle colours (the reference
 ``bench/bench_sim.py`` times against). Depth and instance ids never depend on the shading.
 
-Several views of one step (:meth:`Renderer.render_views`) share one ray cast: their rays are stacked
-into one array, so Open3D starts its threads once per step, and one compiled pass then writes every
-view's depth, instance ids and colours from the hits. Each pixel is computed exactly as a view of its
+Several views of one step (:meth:`Renderer.render_views`, one call from the environment) share ray
+casts up to ``MAX_RAYS_PER_CAST`` rays (small views are stacked into one array; a 320² view is cast
+on its own), and one compiled pass per cast writes the views' depth, instance ids and colours from
+the hits (no numpy temporaries per view). Each pixel is computed exactly as a view of its
 own would be (same float32 arithmetic, same order), so batched and single views are bit-identical.
 """
 
@@ -36,8 +37,9 @@ from metanav.types import CameraIntrinsics
 SHADINGS = ("textured", "flat")
 
 # views are cast together up to this many rays: stacking saves Open3D's per-call start-up, which
-# only matters for small views (at 1280² one view alone is 1.6 M rays and stacking measured no faster)
-MAX_RAYS_PER_CAST = 1 << 19
+# only matters for small views; for 3-7 views of 160²-1280² stacking measured no faster (within the
+# ±15 % noise of the loaded 2-core machine; fresh multi-MB buffers per call), so those go one by one
+MAX_RAYS_PER_CAST = 1 << 16
 _LIGHT = np.array([0.35, 0.85, 0.4]) / np.linalg.norm([0.35, 0.85, 0.4])  # a fixed "sun" for shape cues
 
 
