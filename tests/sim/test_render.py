@@ -217,7 +217,7 @@ def test_batched_views_are_bit_identical_to_single_views(small_world, monkeypatc
                 single = renderer.render(pose, k, max_depth)
                 for a, b in zip(views, single):
                     assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b)
-    rgb, depth, inst = small_world.renderer.render(poses[0], k, 2.3)
+    _, depth, inst = small_world.renderer.render(poses[0], k, 2.3)
     hit = small_world.renderer.cast(camera_rays(poses[0], k).reshape(-1, 6))
     t = hit["t_hit"].reshape(depth.shape)
     assert np.array_equal(depth, np.where(np.isfinite(t) & (t <= 2.3), t, 0.0).astype(np.float32))
