@@ -9,6 +9,11 @@
 * **Geodesic distance** is a fast-marching distance field (scikit-fmm) from the goal cells over the
   navigable mask, cached per goal set. It is never shorter than the straight line (clamped, since
   a discretised field may undershoot by a few millimetres).
+* **Paths of a move** need the field only where it is below its value at the start: they march a
+  narrow band (scikit-fmm's ``narrow``, a bound from the straight-line distance) and fall back to
+  the whole grid when the start lies beyond it. Fast marching finalises cells in increasing distance,
+  so every value inside the band equals the whole-grid value bit for bit (tested), and the path is
+  the same.
 * **Shortest paths** descend that field cell by cell (every FMM value was computed from a smaller
   neighbour, so descent cannot get stuck) and are then string-pulled: a shortcut is only taken when
   every sample along it lies on navigable cells, so movement along a path never crosses a wall.
@@ -16,6 +21,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -29,6 +35,8 @@ from metanav.sim.render import make_raycasting_scene
 
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 _FIELD_CACHE = 16  # ~1 MB each for a 150 m² house at 5 cm
+_BAND_SLACK = 1.5  # a move's band reaches this many times the straight-line distance (detours) ...
+_BAND_MARGIN_M = 2.0  # ... plus this much (around a wall or through a door)
 
 
 class NavMap:
@@ -69,6 +77,7 @@ class NavMap:
         _, idx = ndimage.distance_transform_edt(~self.navigable, return_indices=True)
         self._nearest = idx
         self._fields: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._banded: OrderedDict[tuple, np.ndarray] = OrderedDict()  # narrow-band fields of moves
 
     # ---- construction ---------------------------------------------------------------------------
     def _cell_centers(self) -> tuple[np.ndarray, np.ndarray]:
@@ -161,17 +170,38 @@ class NavMap:
         if key in self._fields:
             self._fields.move_to_end(key)
             return self._fields[key]
+        return _remember(self._fields, key, self._march(key, None))
+
+    def _march(self, key: tuple[tuple[int, int], ...], band_m: float | None) -> np.ndarray:
+        """Fast-marching field from the goal cells ``key``: over the whole grid, or only where the
+        distance is below ``band_m`` metres (inf beyond; values inside equal the whole grid's)."""
         phi = np.ones(self.shape)
         rows, cols = zip(*key)
         phi[list(rows), list(cols)] = -1.0
-        dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.resolution)
+        narrow = {} if band_m is None else {"narrow": float(band_m)}
+        dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.resolution, **narrow)
         field = np.ma.filled(dist, np.inf).astype(np.float64) + self.resolution / 2
         field[list(rows), list(cols)] = 0.0
         field[~self.navigable] = np.inf
-        self._fields[key] = field
-        if len(self._fields) > _FIELD_CACHE:
-            self._fields.popitem(last=False)
         return field
+
+    def _field_reaching(self, target: np.ndarray, cell: tuple[int, int]) -> np.ndarray:
+        """A field from ``target`` that is exact wherever it is below its value at ``cell`` (all a
+        descent from ``cell`` reads): the whole-grid field when cached, else a narrow band that
+        reaches ``cell``, else the whole grid."""
+        key = self._snapped_cells([target])
+        if key in self._fields:
+            self._fields.move_to_end(key)
+            return self._fields[key]
+        banded = self._banded.get(key)
+        if banded is not None and np.isfinite(banded[cell]):
+            self._banded.move_to_end(key)
+            return banded
+        straight = float(np.hypot(*(self.to_world(cell) - self.to_world(key[0]))[[0, 2]]))
+        banded = self._march(key, _BAND_SLACK * straight + _BAND_MARGIN_M)
+        if np.isfinite(banded[cell]):
+            return _remember(self._banded, key, banded)
+        return self.distance_field([target])
 
     def geodesic_distance(self, start: np.ndarray, goals: list[np.ndarray]) -> float:
         """Shortest navigable distance from ``start`` to the nearest goal (inf if none reachable)."""
@@ -228,10 +258,13 @@ class NavMap:
             return False
         return bool(self.navigable[rows, cols].all())
 
-    def _string_pull(self, points: list[np.ndarray]) -> list[np.ndarray]:
+    def _string_pull(self, points: list[np.ndarray], max_length_m: float = math.inf) -> list[np.ndarray]:
+        """Greedy shortcuts along ``points``; each waypoint depends only on those before it, so
+        stopping once the waypoints cover ``max_length_m`` gives a prefix of the whole result."""
         out = [points[0]]
         i = 0
-        while i < len(points) - 1:
+        length = 0.0
+        while i < len(points) - 1 and length < max_length_m:
             j = i + 1
             step = 1
             while j + step < len(points) and self.segment_clear(points[i], points[j + step]):
@@ -239,20 +272,24 @@ class NavMap:
                 step = min(step * 2, 32)
             while j + 1 < len(points) and self.segment_clear(points[i], points[j + 1]):
                 j += 1
+            length += float(np.hypot(*(points[j][[0, 2]] - points[i][[0, 2]])))
             out.append(points[j])
             i = j
         return out
 
-    def shortest_path(self, start: np.ndarray, goal: np.ndarray) -> list[np.ndarray] | None:
+    def shortest_path(
+        self, start: np.ndarray, goal: np.ndarray, max_length_m: float = math.inf
+    ) -> list[np.ndarray] | None:
         """Waypoints (3D, y = 0) from ``start`` to the navigable point nearest ``goal``; None if the
-        goal cannot be reached. The first waypoint is ``start`` itself (snapped if off the map)."""
+        goal cannot be reached. The first waypoint is ``start`` itself (snapped if off the map).
+        With ``max_length_m``, only the first waypoints, until they cover at least that far (m)."""
         start = np.asarray(start, dtype=np.float64).reshape(3)
         if not self.is_navigable(start):
             start = self.snap(start)
         goal = np.asarray(goal, dtype=np.float64).reshape(3)
         target = np.array([goal[0], 0.0, goal[2]]) if self.is_navigable(goal) else self.snap(goal)
-        field = self.distance_field([target])
         cell = self.to_cell(start)
+        field = self._field_reaching(target, cell)
         if not np.isfinite(field[cell]):
             return None
         cells = self._descend(field, cell)
@@ -261,7 +298,7 @@ class NavMap:
             pts.append(target)  # the exact target inside the goal cell (or its snapped centre)
         if len(pts) >= 2 and not self.segment_clear(pts[0], pts[1]):  # start off a cell centre: go via it
             pts.insert(1, self.to_world(cell))
-        return self._string_pull(pts)
+        return self._string_pull(pts, max_length_m)
 
     @staticmethod
     def path_length(points: list[np.ndarray]) -> float:
@@ -282,7 +319,8 @@ class NavMap:
         target = np.asarray(target, dtype=np.float64).reshape(3)
         snapped = target if self.is_navigable(target) else self.snap(target)
         blocked = float(np.hypot(*(snapped[[0, 2]] - target[[0, 2]]))) > max(self.agent_radius, self.resolution)
-        path = self.shortest_path(position, snapped)
+        # the walk reads only the path's first max_distance metres (one cell more, against rounding)
+        path = self.shortest_path(position, snapped, float(max_distance) + self.resolution)
         if path is None:
             return position.copy(), 0.0, True
         remaining = float(max_distance)
@@ -363,3 +401,11 @@ class NavMap:
             if remaining <= 1e-12:
                 break
         return np.array([current[0], position[1], current[2]]), moved, False
+
+
+def _remember(cache: OrderedDict[tuple, np.ndarray], key: tuple, field: np.ndarray) -> np.ndarray:
+    """Keep ``field`` as the newest of at most ``_FIELD_CACHE`` entries of ``cache``."""
+    cache[key] = field
+    if len(cache) > _FIELD_CACHE:
+        cache.popitem(last=False)
+    return field
