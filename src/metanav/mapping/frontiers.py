@@ -24,21 +24,15 @@ import numpy as np
 from scipy import ndimage
 
 from metanav.mapping.config import MappingConfig
-from metanav.mapping.navmap import NavigableMap
+from metanav.mapping.navmap import NavigableMap, dilate
 from metanav.types import FrontierRegion, Observation
 
 _EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def dilate8(mask: np.ndarray) -> np.ndarray:
-    """8-neighbour binary dilation by shifted ORs (a few times faster than ndimage on small grids)."""
-    pad = np.pad(mask, 1)
-    out = np.zeros_like(mask)
-    h, w = mask.shape
-    for di in (0, 1, 2):
-        for dk in (0, 1, 2):
-            out |= pad[di : di + h, dk : dk + w]
-    return out
+    """8-neighbour binary dilation (outside the grid empty), by OpenCV's uint8 dilation."""
+    return dilate(mask, _EIGHT)
 
 
 def downscale(rgb: np.ndarray, longest: int) -> np.ndarray:
@@ -131,8 +125,7 @@ class FrontierTracker:
         if n == 0:
             self.tracked = []
             return []
-        # per cell: the largest unexplored area in its 3×3 neighbourhood (what lies beyond it)
-        beyond = ndimage.maximum_filter(self._unexplored_pocket_sizes(navmap), size=3, mode="nearest")
+        beyond = _UnexploredPockets(navmap).largest_beside_regions(labels, n)
         reach = navmap.reachable_from(agent_position)
         max_approach_cells = max(2.0, 1.5 / navmap.resolution_m)
         new: list[tuple[FrontierRegion, np.ndarray, bool]] = []
@@ -147,7 +140,7 @@ class FrontierTracker:
                 continue
             # only a small enclosed pocket (behind a sofa, a corner) lies beyond it: not a new
             # frontier; one already tracked keeps its id while it shrinks (no churn for the planner)
-            pocketed = float(beyond[cells[:, 0], cells[:, 1]].max()) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2
+            pocketed = float(beyond[lab]) < cfg.min_unexplored_beyond_m2 / navmap.resolution_m**2
             world = navmap.cells_to_world(cells)
             centroid = world.mean(axis=0)
             # approach: the reachable navigable cell nearest to the region cell nearest the centroid
@@ -173,18 +166,6 @@ class FrontierTracker:
             new.append((region, keys, pocketed))
         self._match(new, observations, step)
         return self.regions()
-
-    @staticmethod
-    def _unexplored_pocket_sizes(navmap: NavigableMap) -> np.ndarray:
-        """Per floor cell: the size (cells) of the 8-connected unexplored area it belongs to; areas
-        touching the grid border are unbounded (inf), since the unknown continues beyond it."""
-        unexplored = ~navmap.explored & ~navmap.obstacle
-        labels, n = ndimage.label(unexplored, structure=_EIGHT)
-        sizes = np.bincount(labels.ravel(), minlength=n + 1).astype(np.float64)
-        border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-        sizes[border] = np.inf
-        sizes[0] = 0.0
-        return sizes[labels]
 
     # --- tracking --------------------------------------------------------------------------------
     def _match(
@@ -261,6 +242,36 @@ class FrontierTracker:
             scaled[best] = downscale(observations[best].rgb, self.config.best_view_size)
         item.region.view = scaled[best]
         item.view_score = best_score
+
+
+class _UnexploredPockets:
+    """The 8-connected unexplored areas of the floor grid and their sizes (cells); areas touching
+    the grid border are unbounded (inf), since the unknown continues beyond it. Asked only at the
+    cells of frontier regions (no size image or maximum filter over the whole grid)."""
+
+    _OFFSETS = np.array([(di, dk) for di in (-1, 0, 1) for dk in (-1, 0, 1)])
+
+    def __init__(self, navmap: NavigableMap) -> None:
+        unexplored = ~navmap.explored & ~navmap.obstacle
+        self.labels, n = ndimage.label(unexplored, structure=_EIGHT)
+        sizes = np.bincount(self.labels.ravel(), minlength=n + 1).astype(np.float64)
+        labels = self.labels
+        border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+        sizes[border] = np.inf
+        sizes[0] = 0.0
+        self.sizes = sizes
+
+    def largest_beside_regions(self, regions: np.ndarray, n: int) -> np.ndarray:
+        """(n + 1,) per label of ``regions`` (a label image, 0 = none): the largest unexplored area
+        in the 3×3 neighbourhoods of its cells (clipped at the grid border, as a maximum filter in
+        "nearest" mode sees it), all regions in one pass over their cells."""
+        ci, ck = np.nonzero(regions)
+        h, w = self.labels.shape
+        ii = np.clip(ci[:, None] + self._OFFSETS[None, :, 0], 0, h - 1)
+        kk = np.clip(ck[:, None] + self._OFFSETS[None, :, 1], 0, w - 1)
+        out = np.zeros(n + 1)
+        np.maximum.at(out, regions[ci, ck], self.sizes[self.labels[ii, kk]].max(axis=1))
+        return out
 
 
 def frontier_cell_keys(cells: np.ndarray, offset: tuple[int, int]) -> np.ndarray:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 from scipy import ndimage
 from skimage.graph import MCP_Geometric
@@ -28,6 +29,18 @@ def disk(radius_cells: float) -> np.ndarray:
     r = math.floor(radius_cells)
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     return (xx * xx + yy * yy) <= radius_cells * radius_cells + 1e-9
+
+
+def dilate(mask: np.ndarray, structure: np.ndarray) -> np.ndarray:
+    """Binary dilation of ``mask`` by a centred, symmetric ``structure``, outside the grid empty:
+    what ``ndimage.binary_dilation`` gives, by OpenCV's dilation of uint8 images (several times
+    faster on floor grids)."""
+    if mask.size == 0:
+        return mask.copy()
+    out = cv2.dilate(
+        np.ascontiguousarray(mask, dtype=bool).view(np.uint8), structure.astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0
+    )
+    return out.view(bool)
 
 
 class NavigableMap:
@@ -62,9 +75,7 @@ class NavigableMap:
         self.explored = explored
         # an obstacle may sit anywhere in its cell: inflate by the radius plus half a cell, so a gap
         # the agent cannot pass (a 0.35 m slot between a bed and a dresser) never reads navigable
-        self.inflated = ndimage.binary_dilation(
-            self.obstacle, structure=disk((agent_radius_m + 0.5 * resolution_m) / resolution_m)
-        )
+        self.inflated = dilate(self.obstacle, disk((agent_radius_m + 0.5 * resolution_m) / resolution_m))
         self.navigable = (explored & ~self.inflated) | (foot & ~self.obstacle)
         self._costs_cache: dict[tuple[tuple[int, int], bool], tuple[MCP_Geometric, np.ndarray]] = {}
         self._nearest_idx: np.ndarray | None = None

@@ -26,6 +26,7 @@ one-off detection).
 from __future__ import annotations
 
 import colorsys
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -191,8 +192,12 @@ def _unpack(packed: np.ndarray) -> np.ndarray:
 
 
 def voxel_keys(points: np.ndarray, voxel: float) -> np.ndarray:
-    """Sorted packed keys of the distinct ``voxel``-sized cells the points fall into."""
-    return np.unique(_pack(np.floor(points / voxel)))
+    """Sorted packed keys of the distinct ``voxel``-sized cells the points fall into (a sort and a
+    neighbour comparison: what ``np.unique`` gives, without its general machinery)."""
+    keys = np.sort(_pack(np.floor(points / voxel)))
+    if len(keys) < 2:
+        return keys
+    return keys[np.concatenate(([True], keys[1:] != keys[:-1]))]
 
 
 def keys_to_points(keys: np.ndarray, voxel: float) -> np.ndarray:
@@ -225,6 +230,40 @@ def _count_neighbourhood_hits(probe, keys, offsets):  # pragma: no cover - numba
                 hits += 1
                 break
     return hits
+
+
+@njit(cache=True)
+def _union_sorted(a, b):  # pragma: no cover - numba
+    """Union of two sorted arrays of distinct keys, sorted (what ``np.union1d`` gives, in one
+    linear merge instead of a sort of both)."""
+    out = np.empty(len(a) + len(b), dtype=np.int64)
+    i, j, n = 0, 0, 0
+    while i < len(a) and j < len(b):
+        if a[i] < b[j]:
+            out[n] = a[i]
+            i += 1
+        elif b[j] < a[i]:
+            out[n] = b[j]
+            j += 1
+        else:
+            out[n] = a[i]
+            i += 1
+            j += 1
+        n += 1
+    while i < len(a):
+        out[n] = a[i]
+        i += 1
+        n += 1
+    while j < len(b):
+        out[n] = b[j]
+        j += 1
+        n += 1
+    return out[:n]
+
+
+def union_keys(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sorted union of two sorted packed-key arrays without duplicates (equal to ``np.union1d``)."""
+    return _union_sorted(np.ascontiguousarray(a, dtype=np.int64), np.ascontiguousarray(b, dtype=np.int64))
 
 
 def neighbourhood_overlap(probe: np.ndarray, keys: np.ndarray) -> float:
@@ -314,6 +353,26 @@ def make_proposal(det: Detection, obs: Observation, config: MappingConfig) -> Pr
 # --------------------------------------------------------------------------------------------------
 
 
+_BOX_QUANTILES = np.array([1.0, 99.0]) / 100.0
+
+
+def robust_box(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 1st and 99th percentiles of (N, 3) finite points per axis, bit for bit what
+    ``np.percentile(points, [1, 99], axis=0)`` gives (its "linear" method: the two order statistics
+    around (N−1)·q and numpy's lerp), from one partition instead of its general machinery."""
+    n = len(points)
+    virtual = (n - 1) * _BOX_QUANTILES
+    below = np.floor(virtual).astype(np.intp)
+    above = np.minimum(below + 1, n - 1)
+    gamma = (virtual - below)[:, None]
+    part = np.partition(points, np.unique(np.concatenate([below, above])), axis=0)
+    a, b = part[below], part[above]
+    diff = b - a
+    out = a + diff * gamma
+    np.subtract(b, diff * (1 - gamma), out=out, where=np.broadcast_to(gamma >= 0.5, out.shape))
+    return out[0], out[1]
+
+
 @dataclass
 class _Object:
     object_id: int
@@ -335,11 +394,12 @@ class _Object:
     centroid: np.ndarray = field(default_factory=lambda: np.zeros(3))
     diagonal: float = 0.0
     category: str = ""
+    version: int = 0  # counts merges: a snapshot of an unchanged version is reused
 
     def refresh(self) -> None:
         """Re-derive the robust box, centre, size and voted category after a change."""
         if len(self.points) >= 20:
-            self.bbox_min, self.bbox_max = np.percentile(self.points, [1, 99], axis=0)
+            self.bbox_min, self.bbox_max = robust_box(self.points)
         else:
             self.bbox_min, self.bbox_max = self.points.min(axis=0), self.points.max(axis=0)
         self.centroid = (self.bbox_min + self.bbox_max) / 2.0
@@ -350,6 +410,17 @@ class _Object:
     def mean_color(self) -> tuple[int, int, int]:
         c = self.color_sum / max(self.num_detections, 1)
         return (round(c[0]), round(c[1]), round(c[2]))
+
+
+@dataclass
+class _Gate:
+    """What association's distance gate reads, as arrays in the objects' insertion order."""
+
+    objects: list[_Object]
+    centres: np.ndarray  # (N, 3)
+    diagonals: np.ndarray  # (N,)
+    histograms: np.ndarray  # (N, 72)
+    rows: dict[int, int]  # object id → row
 
 
 def _box_iou(amin: np.ndarray, amax: np.ndarray, bmin: np.ndarray, bmax: np.ndarray, pad: float) -> float:
@@ -369,10 +440,14 @@ class SemanticMap:
         self._rng = np.random.default_rng(0)
         self._cached: list[MapObject] | None = None
         self._floor_centroids: np.ndarray | None = None  # (N, 2) x–z of _cached, same order
+        self._gate: _Gate | None = None  # association gate arrays, rebuilt when objects come or go
+        self._snapshots: dict[int, tuple[int, MapObject, tuple[str, ...]]] = {}  # id → (version, MapObject, words)
 
     def reset(self) -> None:
         self._cached = None
         self._floor_centroids = None
+        self._gate = None
+        self._snapshots = {}
         self._objects.clear()
         self._next_id = 0
         self._rng = np.random.default_rng(0)
@@ -381,11 +456,16 @@ class SemanticMap:
         return len(self._objects)
 
     # --- association -----------------------------------------------------------------------------
-    def _score(self, prop: Proposal, obj: _Object, pmin: np.ndarray, pmax: np.ndarray, probe: np.ndarray) -> float:
+    def _score(
+        self, prop: Proposal, obj: _Object, pmin: np.ndarray, pmax: np.ndarray, probe: np.ndarray,
+        visual: float | None = None,
+    ) -> float:
         """Association score of a proposal and a nearby object (−1 when the colours disagree or
-        the score could not reach the threshold whatever the overlap: the cheap tests go first)."""
+        the score could not reach the threshold whatever the overlap: the cheap tests go first).
+        ``visual``: their histogram similarity when already computed."""
         cfg = self.config
-        visual = histogram_similarity(prop.histogram, obj.histogram)
+        if visual is None:
+            visual = histogram_similarity(prop.histogram, obj.histogram)
         if visual < cfg.min_visual_similarity:
             return -1.0
         w = cfg.association_overlap_weight
@@ -405,23 +485,35 @@ class SemanticMap:
             return None
         cfg = self.config
         pmin, pmax = prop.points.min(axis=0), prop.points.max(axis=0)
-        objs = list(self._objects.values())
-        centres = np.array([o.centroid for o in objs])
-        diags = np.array([o.diagonal for o in objs])
-        reach = cfg.association_distance_m + 0.5 * (diags + float(np.linalg.norm(pmax - pmin)))
-        near = np.nonzero(np.linalg.norm(centres - (pmin + pmax) / 2.0, axis=1) <= reach)[0]
+        gate = self._gate_arrays()
+        objs = gate.objects
+        reach = cfg.association_distance_m + 0.5 * (gate.diagonals + float(np.linalg.norm(pmax - pmin)))
+        near = np.nonzero(np.linalg.norm(gate.centres - (pmin + pmax) / 2.0, axis=1) <= reach)[0]
+        # histogram intersections of all near objects at once (row sums equal the 1-D sums)
+        visuals = np.minimum(gate.histograms[near], prop.histogram).sum(axis=1)
         probe = prop.keys if len(prop.keys) <= 400 else prop.keys[:: len(prop.keys) // 400 + 1]
         best, best_score = None, cfg.association_threshold
-        for n in near:
+        for n, visual in zip(near, visuals):
             obj = objs[int(n)]
-            score = self._score(prop, obj, pmin, pmax, probe)
+            score = self._score(prop, obj, pmin, pmax, probe, float(visual))
             if score >= best_score:
                 best, best_score = obj.object_id, score
         return best
 
+    def _gate_arrays(self) -> _Gate:
+        """Objects in insertion order with their centres and diagonals as arrays: built once after
+        objects were added or removed, and patched row by row by merges (not per proposal)."""
+        if self._gate is None:
+            objs = list(self._objects.values())
+            self._gate = _Gate(
+                objs, np.array([o.centroid for o in objs]), np.array([o.diagonal for o in objs]),
+                np.array([o.histogram for o in objs]), {o.object_id: n for n, o in enumerate(objs)},
+            )
+        return self._gate
+
     def _merge(self, obj: _Object, prop: Proposal, view: tuple[int, int]) -> None:
         cfg = self.config
-        keys = np.union1d(obj.keys, prop.keys)
+        keys = union_keys(obj.keys, prop.keys)
         if len(keys) > cfg.max_points_per_object:
             keys = keys[np.sort(self._rng.choice(len(keys), cfg.max_points_per_object, replace=False))]
         obj.keys = keys
@@ -438,6 +530,12 @@ class SemanticMap:
         if prop.view_score > obj.best_view_score:
             obj.best_view, obj.best_view_score = prop.crop, prop.view_score
         obj.refresh()
+        obj.version += 1
+        if self._gate is not None:
+            row = self._gate.rows[obj.object_id]
+            self._gate.centres[row] = obj.centroid
+            self._gate.diagonals[row] = obj.diagonal
+            self._gate.histograms[row] = obj.histogram
 
     def _new(self, prop: Proposal, view: tuple[int, int]) -> _Object:
         obj = _Object(
@@ -457,6 +555,7 @@ class SemanticMap:
         )
         obj.refresh()
         self._objects[obj.object_id] = obj
+        self._gate = None
         self._next_id += 1
         return obj
 
@@ -522,6 +621,7 @@ class SemanticMap:
                 obj.misses += 1
             if obj.num_detections <= cfg.prune_max_detections and obj.misses >= cfg.prune_min_misses:
                 del self._objects[obj.object_id]
+                self._gate = None
 
     # --- output ----------------------------------------------------------------------------------
     def point_bytes(self) -> int:
@@ -534,17 +634,35 @@ class SemanticMap:
     def objects(self) -> list[MapObject]:
         """Snapshot of M_sem with descriptions (cached until the next update)."""
         if self._cached is None:
-            out = [self._to_map_object(o) for o in self._objects.values()]
-            if out:
-                xz = np.array([m.centroid[[0, 2]] for m in out])
-                dist = np.linalg.norm(xz[:, None, :] - xz[None, :, :], axis=2)
-                radius = self.config.neighbour_radius_m
-                for n, m in enumerate(out):
-                    order = np.argsort(dist[n], kind="stable")
-                    keep = order[(order != n) & (dist[n, order] <= radius)]
-                    m.description = self._describe_with(m, [out[i] for i in keep])
-            self._cached = out
+            self._cached = self._snapshot()
         return list(self._cached)
+
+    def _snapshot(self) -> list[MapObject]:
+        """One MapObject per object, nearest-first neighbour words in its description. An object
+        whose version and neighbour words did not change since the last snapshot keeps its
+        MapObject (nothing in it changed); the others are built afresh."""
+        objs = list(self._objects.values())
+        if not objs:
+            self._snapshots = {}
+            return []
+        xz = np.array([o.centroid[[0, 2]] for o in objs])
+        dist = np.linalg.norm(xz[:, None, :] - xz[None, :, :], axis=2)
+        orders = np.argsort(dist, axis=1, kind="stable")
+        radius = self.config.neighbour_radius_m
+        out: list[MapObject] = []
+        snapshots: dict[int, tuple[int, MapObject]] = {}
+        for n, o in enumerate(objs):
+            cats = self._near_categories(o.category, (objs[i].category for i in orders[n] if i != n and dist[n, i] <= radius))
+            previous = self._snapshots.get(o.object_id)
+            if previous is not None and previous[0] == o.version and previous[2] == cats:
+                m = previous[1]
+            else:
+                m = self._to_map_object(o)
+                m.description = self._describe_text(m, cats)
+            snapshots[o.object_id] = (o.version, m, cats)
+            out.append(m)
+        self._snapshots = snapshots
+        return out
 
     def floor_centroids(self) -> np.ndarray:
         """(N, 2) floor coordinates (x, z) of the centroids of :meth:`objects`, in its order; kept
@@ -586,20 +704,29 @@ class SemanticMap:
         """"a red chair (0.5×0.9×0.5 m, medium) near the table and bed" — category, colour, size and
         room context from the nearest other objects."""
         if others is None:
-            others = [self._to_map_object(o) for o in self._objects.values()]
+            others = self.objects()
         return self._describe_with(obj, self.neighbours(obj, others, self.config.neighbour_radius_m))
 
+    @classmethod
+    def _describe_with(cls, obj: MapObject, near: list[MapObject]) -> str:
+        return cls._describe_text(obj, cls._near_categories(obj.category, (o.category for o in near)))
+
     @staticmethod
-    def _describe_with(obj: MapObject, near: list[MapObject]) -> str:
+    def _near_categories(own: str, near: Iterable[str]) -> tuple[str, ...]:
+        """The first three distinct categories other than ``own`` among ``near`` (nearest first)."""
+        cats: list[str] = []
+        for category in near:
+            if category != own and category not in cats:
+                cats.append(category)
+                if len(cats) == 3:
+                    break
+        return tuple(cats)
+
+    @staticmethod
+    def _describe_text(obj: MapObject, cats: tuple[str, ...]) -> str:
         size = obj.size
         dims = "×".join(f"{v:.1f}" for v in (size[0], size[1], size[2]))
         text = f"a {color_name(obj.mean_color)} {obj.category} ({dims} m, {size_word(size)})"
-        cats: list[str] = []
-        for o in near:
-            if o.category != obj.category and o.category not in cats:
-                cats.append(o.category)
-            if len(cats) == 3:
-                break
         if cats:
             near = cats[0] if len(cats) == 1 else ", ".join(cats[:-1]) + " and " + cats[-1]
             text += f" near the {near}"
