@@ -58,16 +58,16 @@ def record(data: Path, episodes: int, seed: int, max_steps: int) -> None:
         state["reset"] = False
         for n, obs in enumerate(observations):
             k = obs.intrinsics
-            views.append(dict(
-                rgb=obs.rgb.copy(), depth=np.asarray(obs.depth, dtype=np.float32).copy(),
-                intr=np.array([k.width, k.height, k.fx, k.fy, k.cx, k.cy], dtype=np.float64),
-                camera_pose=np.asarray(obs.camera_pose, dtype=np.float64).copy(),
-                position=obs.agent_pose.position.copy(), rotation=obs.agent_pose.rotation.copy(),
-                step=int(obs.step), view_index=int(obs.view_index), update=len(resets) - 1,
-            ))
+            views.append({
+                "rgb": obs.rgb.copy(), "depth": np.asarray(obs.depth, dtype=np.float32).copy(),
+                "intr": np.array([k.width, k.height, k.fx, k.fy, k.cx, k.cy], dtype=np.float64),
+                "camera_pose": np.asarray(obs.camera_pose, dtype=np.float64).copy(),
+                "position": obs.agent_pose.position.copy(), "rotation": obs.agent_pose.rotation.copy(),
+                "step": int(obs.step), "view_index": int(obs.view_index), "update": len(resets) - 1,
+            })
             for det in (detections[n] if detections is not None else []):
-                dets.append(dict(mask=det.mask.copy(), bbox=np.array(det.bbox, dtype=np.int64),
-                                 confidence=float(det.confidence), category=det.category, view=len(views) - 1))
+                dets.append({"mask": det.mask.copy(), "bbox": np.array(det.bbox, dtype=np.int64),
+                                 "confidence": float(det.confidence), "category": det.category, "view": len(views) - 1})
         original_update(self, observations, detections)
 
     SpatialMemory.update, SpatialMemory.reset = update, reset  # type: ignore[method-assign]
@@ -125,7 +125,7 @@ class RecordedUpdates:
         return bool(self.resets[u]), observations, per_view
 
 
-def _digest_map(memory, hasher: "hashlib._Hash") -> None:
+def _digest_map(memory, hasher: hashlib._Hash) -> None:
     """Everything the agent reads after an update, into ``hasher`` (array bytes, bit-exact)."""
 
     def put(*values: object) -> None:
