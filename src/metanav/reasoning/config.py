@@ -58,6 +58,12 @@ class ReasoningConfig:
     #   couch~sofa 0.86, fridge~refrigerator 0.96 pass; couch~armchair 0.62, cupboard~shelf 0.66 do not)
     target_threshold_instance: float = 0.6  # goal text↔instance text (+colour/neighbour terms) for
     #   description and image goals, whose texts share less wording
+    description_neighbour_radius_m: float = 2.0  # a neighbour a description names ("near the stove")
+    #   agrees when mapped within this floor gap of the instance's box (the embedded generator names
+    #   objects whose centres lie within 2.5 m; GOAT's annotators what is in the same view)
+    description_patience_steps: int = 20  # steps into a subtask before a description goal's best
+    #   same-category instance is accepted without an agreeing cue, or despite a contradicting one
+    #   (≈ 40 % of the paper's 50-step budget: the rest is left to walk there)
     reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region
     reflection_try_bonus: float = 0.35  # added to frontiers named in Try (then clipped to 1)
     memory_avoid_weight: float = 0.6  # multiplier on frontiers B_st / S_lt record as tried without gain

@@ -55,6 +55,7 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
 
@@ -212,6 +213,7 @@ COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives
 COLOR_MISMATCH_PENALTY = 0.3  # ... disagrees: colour is the main cue that tells GOAT's instances apart
 
 
+DESCRIPTION_CUE_WEIGHT = 0.1  # reported score of a description instance: embedding sim + this × (agreeing − contradicting cues)
 COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour words nearest the object's RGB
 
 
@@ -302,12 +304,18 @@ class OfflineBackend:
             raise ValueError(f"reasoning.reflection_avoid_weight must lie in [0, 1], got {config.reflection_avoid_weight}")
         if config.context_radius_m <= 0:
             raise ValueError(f"reasoning.context_radius_m must be positive, got {config.context_radius_m}")
+        if config.description_neighbour_radius_m <= 0:
+            raise ValueError(f"reasoning.description_neighbour_radius_m must be positive, got {config.description_neighbour_radius_m}")
+        if config.description_patience_steps < 0:
+            raise ValueError(f"reasoning.description_patience_steps must be >= 0, got {config.description_patience_steps}")
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
         from metanav.reasoning.offline_answer import OfflineAnswerer  # it reuses this module's text helpers
         from metanav.reasoning.offline_judge import OfflineJudge
 
+        self._subtask_start: dict[tuple[str, int], int] = {}  # (episode, subtask) -> step of its first check
+        self._subtask_lock = threading.Lock()
         self._answerer = OfflineAnswerer(self.embedder)
         self._judge = OfflineJudge(self.embedder)
 
@@ -415,22 +423,17 @@ class OfflineBackend:
     # ------------------------------------------------------------------------------ target check
 
     def _target_category_objects(self, request: TargetCheckRequest, goal: str) -> list[MapObject]:
-        """For description / image goals: the objects of the category the goal is about."""
+        """For image goals: the objects of the category the goal picture shows (its first detection),
+        else of the categories closest to the goal text."""
         objs = request.objects
-        kind = request.instruction.goal_type
-        head = ""
-        if kind is GoalType.IMAGE and request.goal_detections:
-            head = request.goal_detections[0]
-        else:
-            cats = sorted({o.category for o in objs})
-            found = [(pos, -len(cat), cat) for cat in cats if (pos := _mentions(goal, cat)) >= 0]
-            if found:
-                head = min(found)[2]
+        head = request.goal_detections[0] if request.goal_detections else ""
         if head:
             sims = self.embedder.similarity(head, [o.category for o in objs])
-            keep = [o for o, s in zip(objs, sims) if o.category == head or s >= self.config.target_threshold]
-            return keep
-        # no category named: the categories closest to the whole goal text
+            return [o for o, s in zip(objs, sims) if o.category == head or s >= self.config.target_threshold]
+        return self._categories_near_text(goal, objs)
+
+    def _categories_near_text(self, goal: str, objs: list[MapObject]) -> list[MapObject]:
+        """Objects of the categories closest to the whole goal text (the goal names no object)."""
         sims = self.embedder.similarity(goal, [o.category for o in objs])
         top = float(sims.max()) if len(sims) else 0.0
         return [o for o, s in zip(objs, sims) if s >= max(0.55, top - 0.05)]
@@ -449,7 +452,13 @@ class OfflineBackend:
             order = sorted(range(len(objs)), key=lambda i: (-round(float(sims[i]), 2), dist[i], objs[i].object_id))
             i = order[0]
             return (objs[i] if sims[i] >= c.target_threshold else None), float(sims[i]), f"{objs[i].category} ~ {goal}"
-        cands = self._target_category_objects(request, goal)
+        if kind is GoalType.DESCRIPTION:
+            parsed = parse_description(goal)
+            if parsed.head:
+                return self._description_match(request, goal, parsed)
+            cands = self._categories_near_text(goal, objs)  # "near the window …": no head to look for
+        else:
+            cands = self._target_category_objects(request, goal)
         if not cands:
             return None, 0.0, "no mapped object of the goal's category"
         self._object_texts(goal, kind, cands, objs)  # one model call for all candidates
@@ -458,8 +467,100 @@ class OfflineBackend:
         ok = scores[i] >= c.target_threshold_instance
         return (cands[i] if ok else None), float(scores[i]), f"{object_text(cands[i], objs)} ~ {goal}"
 
+    # ------------------------------------------------------------------- description goals
+
+    def matching_categories(self, phrase: str, categories: list[str]) -> set[str]:
+        """The map categories a noun phrase of a description names: the category itself, else the
+        longest categories written inside it ("built-in microwave oven" → microwave), else those the
+        embeddings put above ``target_threshold`` (phrase or its last word: "couch" → sofa)."""
+        phrase = phrase.strip().lower()
+        if not phrase or not categories:
+            return set()
+        exact = {c for c in categories if c.lower() == phrase or _mentions(phrase, c) == 0 and len(_words(c)) == len(_words(phrase))}
+        if exact:
+            return exact
+        inside = [c for c in categories if _mentions(phrase, c) >= 0]
+        if inside:
+            longest = max(len(_words(c)) for c in inside)
+            return {c for c in inside if len(_words(c)) == longest}
+        last = _words(phrase)[-1]
+        sims = np.maximum(self.embedder.similarity(phrase, categories), self.embedder.similarity(last, categories))
+        return {c for c, s in zip(categories, sims) if s >= self.config.target_threshold}
+
+    def description_evidence(
+        self, parsed: DescriptionGoal, obj: MapObject, objs: list[MapObject], categories: list[str]
+    ) -> tuple[int, int, list[str]]:
+        """(cues that agree, cues that contradict, what each said) for one same-category instance.
+
+        Cues are what the agent has: the instance's mapped mean colour against the colours the
+        description gives the head, and each named neighbour against the map — mapped within
+        ``description_neighbour_radius_m`` of the instance's box agrees; mapped only elsewhere
+        contradicts; not mapped at all says nothing (it may stand in unexplored space)."""
+        agree, contra, notes = 0, 0, []
+        colour = color_agrees(obj, list(parsed.colors))
+        if colour is not None:
+            agree, contra = agree + int(colour), contra + int(not colour)
+            notes.append(f"colour {'fits' if colour else 'contradicts'} {'/'.join(parsed.colors)}")
+        heads = self.matching_categories(parsed.head, categories)
+        radius = self.config.description_neighbour_radius_m
+        for noun in parsed.neighbour_nouns:
+            cats = self.matching_categories(noun, categories) - heads
+            if not cats:
+                continue
+            mapped = [o for o in objs if o.category in cats and o.object_id != obj.object_id]
+            if any(_box_gap_m(obj, o) <= radius for o in mapped):
+                agree += 1
+                notes.append(f"{noun} nearby")
+            else:
+                contra += 1
+                notes.append(f"{noun} mapped only elsewhere")
+        return agree, contra, notes
+
+    def _subtask_steps(self, request: TargetCheckRequest) -> int:
+        """Steps since this subtask's first target check (the agent checks at a subtask's first
+        step; ``request.step`` counts the whole episode, as GOAT subtasks chain)."""
+        key = (request.instruction.episode_id, int(request.instruction.subtask_index))
+        with self._subtask_lock:
+            start = self._subtask_start.setdefault(key, int(request.step))
+            while len(self._subtask_start) > 64:  # only the latest subtasks matter
+                self._subtask_start.pop(next(iter(self._subtask_start)))
+        return max(0, int(request.step) - start)
+
+    def _description_match(
+        self, request: TargetCheckRequest, goal: str, parsed: DescriptionGoal
+    ) -> tuple[MapObject | None, float, str]:
+        """Description goals: only instances of the head's category are candidates; the one with the
+        most agreeing and fewest contradicting cues wins (then the embedding score, then nearness).
+        It is accepted when no cue contradicts it and at least one agrees — or, once
+        ``description_patience_steps`` of the subtask have passed, when it is the best there is
+        (stopping at a likely instance beats exploring until the budget runs out)."""
+        objs = request.objects
+        categories = sorted({o.category for o in objs})
+        heads = self.matching_categories(parsed.head, categories)
+        cands = [o for o in objs if o.category in heads]
+        if not cands:
+            return None, 0.0, f"no mapped {parsed.head} yet (the object the description is about)"
+        self._object_texts(goal, GoalType.DESCRIPTION, cands, objs)  # one model call for all candidates
+        sims = self.embedder.similarity(goal, [object_text(o, objs) for o in cands])
+        ranked = []
+        for o, sim in zip(cands, sims):
+            agree, contra, notes = self.description_evidence(parsed, o, objs, categories)
+            dist = float(np.linalg.norm((o.centroid - request.agent_position)[[0, 2]]))
+            ranked.append((agree - contra, -contra, float(sim), -dist, -int(o.object_id), o, agree, contra, notes))
+        ranked.sort(key=lambda r: r[:5], reverse=True)
+        _, _, sim, _, _, best, agree, contra, notes = ranked[0]
+        score = float(sim) + DESCRIPTION_CUE_WEIGHT * (agree - contra)
+        why = f"{object_text(best, objs)} ~ {goal} [{'; '.join(notes) or 'no cue mapped'}]"
+        patient = self._subtask_steps(request) < self.config.description_patience_steps
+        if contra == 0 and agree >= 1:
+            return best, score, why
+        if not patient:
+            return best, score, why + " (accepted: patience spent)"
+        return None, score, why + " (too little agreement to stop; exploring on)"
+
     def _instance_score(self, goal: str, obj: MapObject, objs: list[MapObject], detections: list[str]) -> float:
-        """Embedding similarity of goal and instance text, adjusted by colour and neighbour agreement.
+        """Image goals (and descriptions naming no object): embedding similarity of goal and instance
+        text, adjusted by colour and neighbour agreement.
 
         The colour term reads only the colour words right before the object's name in the goal ("the
         small RED ceramic cup on the navy counter"), compared as basic colours so a map's "blue" and a
@@ -568,3 +669,12 @@ def _dist_to_extent(p: np.ndarray, f: Any) -> float:
     hi = np.maximum(f.extent_min, f.extent_max)[[0, 2]]
     q = np.asarray(p, dtype=np.float64)[[0, 2]]
     return float(np.linalg.norm(q - np.clip(q, lo, hi)))
+
+
+def _box_gap_m(a: MapObject, b: MapObject) -> float:
+    """Floor gap (m) between two objects' boxes (0 when they overlap): "near the kitchen counter" is
+    about the counter's edge, not its centre metres away."""
+    lo_a, hi_a = np.minimum(a.bbox_min, a.bbox_max)[[0, 2]], np.maximum(a.bbox_min, a.bbox_max)[[0, 2]]
+    lo_b, hi_b = np.minimum(b.bbox_min, b.bbox_max)[[0, 2]], np.maximum(b.bbox_min, b.bbox_max)[[0, 2]]
+    gap = np.maximum(np.maximum(lo_a - hi_b, lo_b - hi_a), 0.0)
+    return float(np.linalg.norm(gap))
