@@ -53,11 +53,13 @@ POSITION_WORDS = frozenset(("left", "right", "front", "back", "top", "bottom", "
 # Relations that describe the head itself, not where it stands ("with a glass door", "that surrounds").
 _PART_RELATIONS = frozenset(("with", "without", "that", "which", "who", "having", "has", "have"))
 # Words inside a relational phrase that are not objects ("to the right of the painting").
-_FILLER = POSITION_WORDS | frozenset(("part", "area", "region", "edge", "end", "wall", "floor", "room", "frame", "view",
+_FILLER = POSITION_WORDS | frozenset(("part", "area", "region", "edge", "end", "frame", "view",
                      "image", "picture's", "it", "them", "itself", "there", "here", "slightly", "also",
                      "directly", "just", "next", "close", "very", "located", "positioned", "situated",
                      "you", "will", "find", "look", "for", "additionally", "lastly", "observe", "which", "is", "are",
                      "parts", "pair", "set"))
+# Phrases that are the building, not an object beside the head ("on the wall", "right side of the room").
+_SURFACES = frozenset(("wall", "walls", "floor", "ceiling", "room", "ground", "roof", "building"))
 _IMPERATIVE = (("go", "to"), ("find",), ("look", "for"), ("navigate", "to"), ("walk", "to"), ("locate",),
                ("search", "for"), ("head", "to"), ("move", "to"))
 _TOKEN = re.compile(r"[a-z0-9]+(?:[-'][a-z0-9]+)*|[.,;:!?()]")
@@ -127,18 +129,15 @@ def _split_colors(words: list[str]) -> tuple[list[str], list[str]]:
     return colors, rest
 
 
-def _strip_prefix(words: list[str]) -> list[str]:
-    for verb in _IMPERATIVE:
-        if tuple(words[: len(verb)]) == verb:
-            return words[len(verb) :]
-    return words
+def _prefix_length(words: list[str]) -> int:
+    """Words of an imperative opening ("find the …", "go to the …") to skip."""
+    return next((len(verb) for verb in _IMPERATIVE if tuple(words[: len(verb)]) == verb), 0)
 
 
 def _head_words(toks: list[str]) -> tuple[list[str], int]:
     """The words of the opening noun phrase and the index where the rest of the text starts."""
-    toks = _strip_prefix(toks)
     out: list[str] = []
-    i = 0
+    i = _prefix_length(toks)
     while i < len(toks):
         t = toks[i]
         if t in _BREAK:
@@ -188,7 +187,7 @@ def _object_phrases(toks: list[str]) -> list[NamedObject]:
         colors, rest = _split_colors(words)
         rest = [w for w in rest if w not in SIZE_WORDS and w not in MATERIAL_WORDS or w == rest[-1]]
         rest = [w for w in rest if not w.isdigit()]
-        if rest:
+        if rest and " ".join(rest) not in _SURFACES:
             out.append(NamedObject(" ".join(rest), tuple(colors), relation))
         current.clear()
 

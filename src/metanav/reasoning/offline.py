@@ -30,6 +30,7 @@ import re
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -213,6 +214,9 @@ COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives
 COLOR_MISMATCH_PENALTY = 0.3  # ... disagrees: colour is the main cue that tells GOAT's instances apart
 
 
+NEIGHBOUR_CUE_SHARE = 0.4  # exploration: a named neighbour's pull, as a share of the head's (it is beside, not it)
+ROOM_CUE_SHARE = 0.3  # ... the named room's pull through the objects that suggest it
+COLOR_CUE_WEIGHT = 1.5  # ranking same-category instances: the head's colour outweighs one neighbour
 DESCRIPTION_CUE_WEIGHT = 0.1  # reported score of a description instance: embedding sim + this × (agreeing − contradicting cues)
 COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour words nearest the object's RGB
 
@@ -285,6 +289,39 @@ def object_text(obj: MapObject, objects: list[MapObject]) -> str:
     if obj.description and obj.description.lower() != obj.category.lower():
         base = f"{base}, {obj.description}"
     return base + (f", near {', '.join(near)}" if near else "")
+
+
+@dataclass
+class InstanceEvidence:
+    """The cues of a description checked against one mapped instance (:meth:`OfflineBackend.description_evidence`).
+
+    ``colour``: whether its mean colour fits the colours the description gives the head (None: none
+    given, or no colour known); ``near`` / ``elsewhere``: the named neighbours mapped within the radius
+    of it / mapped only farther away."""
+
+    colour: bool | None
+    colour_words: str = ""
+    near: list[str] = field(default_factory=list)
+    elsewhere: list[str] = field(default_factory=list)
+
+    @property
+    def acceptable(self) -> bool:
+        """Stop here: something agrees, the colour does not contradict (it is the head's own, the
+        surest cue) and the neighbours do not contradict more than they agree (one of several
+        same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
+        agrees = bool(self.colour) or bool(self.near)
+        return agrees and self.colour is not False and len(self.elsewhere) <= len(self.near)
+
+    @property
+    def balance(self) -> float:
+        """Agreeing minus contradicting cues, the colour counting ``COLOR_CUE_WEIGHT`` times."""
+        colour = 0.0 if self.colour is None else (COLOR_CUE_WEIGHT if self.colour else -COLOR_CUE_WEIGHT)
+        return colour + len(self.near) - len(self.elsewhere)
+
+    def notes(self) -> str:
+        parts = [] if self.colour is None else [f"colour {'fits' if self.colour else 'contradicts'} {self.colour_words}"]
+        parts += [f"{n} nearby" for n in self.near] + [f"{n} mapped only elsewhere" for n in self.elsewhere]
+        return "; ".join(parts) or "no cue mapped"
 
 
 # --------------------------------------------------------------------------------------------------
@@ -373,7 +410,13 @@ class OfflineBackend:
             goal = question_focus(goal)
         ctx = frontier_context(request, c.context_radius_m)
         nearby = list({int(o.object_id): o for f in request.frontiers for o in ctx[int(f.region_id)]}.values())
-        known = self._object_texts(goal, request.instruction.goal_type, nearby, request.objects) if goal else None
+        parsed = parse_description(goal) if request.instruction.goal_type is GoalType.DESCRIPTION else None
+        cues: dict[int, float] | None = None
+        known = None
+        if parsed is not None and parsed.head:
+            cues = self.description_cues(parsed, nearby)
+        elif goal:
+            known = self._object_texts(goal, request.instruction.goal_type, nearby, request.objects)
         voxels = np.array([max(1, f.num_voxels) for f in request.frontiers], dtype=np.float64)
         size_norm = voxels / voxels.max() if len(voxels) else voxels
         refl = request.reflection
@@ -389,7 +432,10 @@ class OfflineBackend:
             why = f"unexplored prior {novelty:.2f}"
             score = novelty
             if near and goal:
-                sims = self._goal_vs_objects(goal, request.instruction.goal_type, near, request.objects, known)
+                if cues is not None:
+                    sims = np.array([cues[int(o.object_id)] for o in near])
+                else:
+                    sims = self._goal_vs_objects(goal, request.instruction.goal_type, near, request.objects, known)
                 dist = np.array([_dist_to_extent(o.centroid, f) for o in near])
                 weight = 1.0 - 0.5 * np.clip(dist / c.context_radius_m, 0.0, 1.0)
                 dev = (sims - SIM_NEUTRAL) * np.where(sims > SIM_NEUTRAL, weight, 1.0)
@@ -409,6 +455,32 @@ class OfflineBackend:
             scores[fid] = float(min(1.0, max(0.0, score)))
             reasons[fid] = why
         return scores, reasons
+
+    def description_cues(self, parsed: DescriptionGoal, objs: list[MapObject]) -> dict[int, float]:
+        """Object id -> how strongly this object says "explore here" for a description goal, on the
+        similarity scale of :meth:`_goal_vs_objects` (so the frontier rule is unchanged).
+
+        The head's own category counts fully (1.0 when it is that category); a neighbour the
+        description names ("near the stove") counts at ``NEIGHBOUR_CUE_SHARE`` of its similarity above
+        neutral — it says the head is near, not that it is there; the room ("in the bathroom") at
+        ``ROOM_CUE_SHARE`` (a toilet says "bathroom"). All texts go to the model in one call."""
+        if not objs:
+            return {}
+        cats = sorted({o.category for o in objs})
+        neighbours_named = parsed.neighbour_nouns
+        cue_texts = [parsed.head, *neighbours_named, *([parsed.room] if parsed.room else [])]
+        emb = self.embedder.embed([*cue_texts, *cats, _words(parsed.head)[-1]])  # last: for matching_categories
+        cue, cat = emb[: len(cue_texts)], emb[len(cue_texts) : len(cue_texts) + len(cats)]
+        sims = np.clip(cue @ cat.T, -1.0, 1.0)  # (cues, categories)
+        heads = self.matching_categories(parsed.head, cats)
+        rel = np.where([c in heads for c in cats], 1.0, sims[0])
+        if neighbours_named:
+            best_n = sims[1 : 1 + len(neighbours_named)].max(axis=0)
+            rel = np.maximum(rel, SIM_NEUTRAL + NEIGHBOUR_CUE_SHARE * (best_n - SIM_NEUTRAL))
+        if parsed.room:
+            rel = np.maximum(rel, SIM_NEUTRAL + ROOM_CUE_SHARE * (sims[-1] - SIM_NEUTRAL))
+        by_cat = dict(zip(cats, rel.tolist()))
+        return {int(o.object_id): float(by_cat[o.category]) for o in objs}
 
     def score_frontiers(self, request: FrontierScoringRequest) -> FrontierScores:
         def make(info: CallInfo) -> FrontierScores:
@@ -489,18 +561,14 @@ class OfflineBackend:
 
     def description_evidence(
         self, parsed: DescriptionGoal, obj: MapObject, objs: list[MapObject], categories: list[str]
-    ) -> tuple[int, int, list[str]]:
-        """(cues that agree, cues that contradict, what each said) for one same-category instance.
+    ) -> InstanceEvidence:
+        """What the map says about one same-category instance against the description.
 
         Cues are what the agent has: the instance's mapped mean colour against the colours the
         description gives the head, and each named neighbour against the map — mapped within
         ``description_neighbour_radius_m`` of the instance's box agrees; mapped only elsewhere
         contradicts; not mapped at all says nothing (it may stand in unexplored space)."""
-        agree, contra, notes = 0, 0, []
-        colour = color_agrees(obj, list(parsed.colors))
-        if colour is not None:
-            agree, contra = agree + int(colour), contra + int(not colour)
-            notes.append(f"colour {'fits' if colour else 'contradicts'} {'/'.join(parsed.colors)}")
+        evidence = InstanceEvidence(color_agrees(obj, list(parsed.colors)), "/".join(parsed.colors))
         heads = self.matching_categories(parsed.head, categories)
         radius = self.config.description_neighbour_radius_m
         for noun in parsed.neighbour_nouns:
@@ -508,13 +576,8 @@ class OfflineBackend:
             if not cats:
                 continue
             mapped = [o for o in objs if o.category in cats and o.object_id != obj.object_id]
-            if any(_box_gap_m(obj, o) <= radius for o in mapped):
-                agree += 1
-                notes.append(f"{noun} nearby")
-            else:
-                contra += 1
-                notes.append(f"{noun} mapped only elsewhere")
-        return agree, contra, notes
+            (evidence.near if any(_box_gap_m(obj, o) <= radius for o in mapped) else evidence.elsewhere).append(noun)
+        return evidence
 
     def _subtask_steps(self, request: TargetCheckRequest) -> int:
         """Steps since this subtask's first target check (the agent checks at a subtask's first
@@ -529,11 +592,11 @@ class OfflineBackend:
     def _description_match(
         self, request: TargetCheckRequest, goal: str, parsed: DescriptionGoal
     ) -> tuple[MapObject | None, float, str]:
-        """Description goals: only instances of the head's category are candidates; the one with the
-        most agreeing and fewest contradicting cues wins (then the embedding score, then nearness).
-        It is accepted when no cue contradicts it and at least one agrees — or, once
-        ``description_patience_steps`` of the subtask have passed, when it is the best there is
-        (stopping at a likely instance beats exploring until the budget runs out)."""
+        """Description goals: only instances of the head's category are candidates; an acceptable one
+        (:attr:`InstanceEvidence.acceptable`) beats the rest, then the cue balance, the embedding
+        score and nearness decide. The best is accepted when acceptable — or, once
+        ``description_patience_steps`` of the subtask have passed, whatever its cues (stopping at a
+        likely instance beats exploring until the budget runs out)."""
         objs = request.objects
         categories = sorted({o.category for o in objs})
         heads = self.matching_categories(parsed.head, categories)
@@ -544,17 +607,16 @@ class OfflineBackend:
         sims = self.embedder.similarity(goal, [object_text(o, objs) for o in cands])
         ranked = []
         for o, sim in zip(cands, sims):
-            agree, contra, notes = self.description_evidence(parsed, o, objs, categories)
+            ev = self.description_evidence(parsed, o, objs, categories)
             dist = float(np.linalg.norm((o.centroid - request.agent_position)[[0, 2]]))
-            ranked.append((agree - contra, -contra, float(sim), -dist, -int(o.object_id), o, agree, contra, notes))
-        ranked.sort(key=lambda r: r[:5], reverse=True)
-        _, _, sim, _, _, best, agree, contra, notes = ranked[0]
-        score = float(sim) + DESCRIPTION_CUE_WEIGHT * (agree - contra)
-        why = f"{object_text(best, objs)} ~ {goal} [{'; '.join(notes) or 'no cue mapped'}]"
-        patient = self._subtask_steps(request) < self.config.description_patience_steps
-        if contra == 0 and agree >= 1:
+            ranked.append(((ev.acceptable, ev.balance, float(sim), -dist, -int(o.object_id)), o, ev, float(sim)))
+        ranked.sort(key=lambda r: r[0], reverse=True)
+        _, best, ev, sim = ranked[0]
+        score = sim + DESCRIPTION_CUE_WEIGHT * ev.balance
+        why = f"{object_text(best, objs)} ~ {goal} [{ev.notes()}]"
+        if ev.acceptable:
             return best, score, why
-        if not patient:
+        if self._subtask_steps(request) >= self.config.description_patience_steps:
             return best, score, why + " (accepted: patience spent)"
         return None, score, why + " (too little agreement to stop; exploring on)"
 
