@@ -31,14 +31,15 @@ class CountingEmbedder(Embedder):
         return np.array(rows, dtype=np.float32)
 
 
-def _description_request(kit) -> FrontierScoringRequest:
+def _text_request(kit) -> FrontierScoringRequest:
+    """A goal scored against the mapped objects' texts (colour, description, neighbours)."""
     objects, frontiers = kit.living_scene()
-    goal = Instruction(GoalType.DESCRIPTION, "the blue sofa near the lamp in the living room")
+    goal = Instruction(GoalType.QUESTION, "What colour is the blue sofa near the lamp in the living room?")
     return FrontierScoringRequest(goal, frontiers, objects)
 
 
 def test_one_model_call_per_scoring_request_with_unchanged_scores(kit):
-    request = _description_request(kit)
+    request = _text_request(kit)
     batched = OfflineBackend(ReasoningConfig(), embedder=CountingEmbedder())
     scores, reasons = batched.frontier_scores(request)
     assert len(batched.embedder.calls) == 1  # goal + every nearby object's text, once
@@ -54,7 +55,7 @@ def test_one_model_call_per_scoring_request_with_unchanged_scores(kit):
 def test_a_changed_object_is_embedded_again(kit):
     """The embedding cache is keyed by the text itself: an object whose description changed (it grew,
     got a new neighbour) is re-embedded, an unchanged request costs no model call."""
-    request = _description_request(kit)
+    request = _text_request(kit)
     backend = OfflineBackend(ReasoningConfig(), embedder=CountingEmbedder())
     first = backend.frontier_scores(request)
     backend.frontier_scores(request)
@@ -76,7 +77,20 @@ def test_target_check_embeds_its_candidates_at_once(kit):
     backend = OfflineBackend(ReasoningConfig(), embedder=CountingEmbedder())
     goal = Instruction(GoalType.DESCRIPTION, "the blue sofa near the lamp")
     result = backend.check_target(TargetCheckRequest(goal, objects))
-    # one call for the category match, one for the three sofas' texts (not one per sofa)
-    assert len(backend.embedder.calls) == 2
-    assert len(backend.embedder.calls[1]) == 4  # the goal and the three sofas
+    # the head "sofa" is a mapped category (no model call); one call for the three sofas' texts
+    assert len(backend.embedder.calls) == 1
+    assert len(backend.embedder.calls[0]) == 4  # the goal and the three sofas
     assert result.status == "parsed"
+
+
+def test_description_frontier_scoring_is_one_model_call(kit):
+    """Description goals are scored from their head, neighbours and room against the nearby objects'
+    categories: all of them go to the model at once, and a second request costs nothing."""
+    objects, frontiers = kit.living_scene()
+    goal = Instruction(GoalType.DESCRIPTION, "the blue couch near the lamp in the living room")
+    backend = OfflineBackend(ReasoningConfig(), embedder=CountingEmbedder())
+    first = backend.frontier_scores(FrontierScoringRequest(goal, frontiers, objects))
+    assert len(backend.embedder.calls) == 1
+    assert {"couch", "lamp", "living room"} <= set(backend.embedder.calls[0])
+    assert backend.frontier_scores(FrontierScoringRequest(goal, frontiers, objects)) == first
+    assert len(backend.embedder.calls) == 1
