@@ -16,7 +16,11 @@
   (:func:`metanav.reasoning.rules.memory_dead_ends`): frontiers there are down-weighted by
   ``memory_avoid_weight``, for as long as S_lt keeps them — after they leave the K-window too.
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
-  embeddings; for descriptions and image goals also colour and neighbours).
+  embeddings; for image goals also colour and neighbours). Description goals are parsed first
+  (:mod:`metanav.reasoning.description_goal`): only instances of the head's category are candidates,
+  accepted when the map's cues (mean colour, named neighbours nearby) agree and do not contradict,
+  or after ``description_patience_steps`` of the subtask; their frontiers are scored from the head,
+  the named neighbours and the room.
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
 * **EQA answers** — :mod:`metanav.reasoning.offline_answer` (from the map and the views it is given).
 * **Judge** — :mod:`metanav.reasoning.offline_judge` (deterministic LLM-Match from the three strings).
