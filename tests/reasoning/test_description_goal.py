@@ -31,8 +31,8 @@ pytestmark = pytest.mark.timeout(120)
          "stool", ("silver",), ("wooden",), "large", ["stove", "refrigerator"], "kitchen"),
         ("The green plastic bowl on the navy kitchen counter near the bottle and the microwave in the kitchen.",
          "bowl", ("green",), ("plastic",), "", ["kitchen counter", "bottle", "microwave"], "kitchen"),
-        ("The small dark brown fabric armchair next to the light blue round table near the speaker, the tv and "
-         "the piano in the living room.",
+        (("The small dark brown fabric armchair next to the light blue round table near the speaker, the tv and "
+          "the piano in the living room."),
          "armchair", ("dark brown",), ("fabric",), "small", ["round table", "speaker", "tv", "piano"], "living room"),
         ("The black and white printer on the desk.", "printer", ("black", "white"), (), "", ["desk"], ""),
         ("Find the tall white floor lamp beside the sofa.", "floor lamp", ("white",), (), "tall", ["sofa"], ""),

@@ -121,7 +121,7 @@ def _split_colors(words: list[str]) -> tuple[list[str], list[str]]:
             continue
         if w in COLOR_WORDS:
             colors.append("grey" if w == "gray" else w)
-        elif w.endswith("-colored") or w.endswith("-coloured"):
+        elif w.endswith(("-colored", "-coloured")):
             colors.append(w.split("-")[0])
         else:
             rest.append(w)
