@@ -16,7 +16,11 @@
   (:func:`metanav.reasoning.rules.memory_dead_ends`): frontiers there are down-weighted by
   ``memory_avoid_weight``, for as long as S_lt keeps them — after they leave the K-window too.
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
-  embeddings; for descriptions and image goals also colour and neighbours).
+  embeddings; for image goals also colour and neighbours). Description goals are parsed first
+  (:mod:`metanav.reasoning.description_goal`): only instances of the head's category are candidates,
+  accepted when the map's cues (mean colour, named neighbours nearby) agree and do not contradict,
+  or after ``description_patience_steps`` of the subtask; their frontiers are scored from the head,
+  the named neighbours and the room.
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
 * **EQA answers** — :mod:`metanav.reasoning.offline_answer` (from the map and the views it is given).
 * **Judge** — :mod:`metanav.reasoning.offline_judge` (deterministic LLM-Match from the three strings).
@@ -30,6 +34,7 @@ import re
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -55,6 +60,7 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
 
@@ -212,6 +218,10 @@ COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives
 COLOR_MISMATCH_PENALTY = 0.3  # ... disagrees: colour is the main cue that tells GOAT's instances apart
 
 
+NEIGHBOUR_CUE_SHARE = 0.4  # exploration: a named neighbour's pull, as a share of the head's (it is beside, not it)
+ROOM_CUE_SHARE = 0.3  # ... the named room's pull through the objects that suggest it
+COLOR_CUE_WEIGHT = 1.5  # ranking same-category instances: the head's colour outweighs one neighbour
+DESCRIPTION_CUE_WEIGHT = 0.1  # reported score of a description instance: embedding sim + this × (agreeing − contradicting cues)
 COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour words nearest the object's RGB
 
 
@@ -285,6 +295,39 @@ def object_text(obj: MapObject, objects: list[MapObject]) -> str:
     return base + (f", near {', '.join(near)}" if near else "")
 
 
+@dataclass
+class InstanceEvidence:
+    """The cues of a description checked against one mapped instance (:meth:`OfflineBackend.description_evidence`).
+
+    ``colour``: whether its mean colour fits the colours the description gives the head (None: none
+    given, or no colour known); ``near`` / ``elsewhere``: the named neighbours mapped within the radius
+    of it / mapped only farther away."""
+
+    colour: bool | None
+    colour_words: str = ""
+    near: list[str] = field(default_factory=list)
+    elsewhere: list[str] = field(default_factory=list)
+
+    @property
+    def acceptable(self) -> bool:
+        """Stop here: something agrees, the colour does not contradict (it is the head's own, the
+        surest cue) and the neighbours do not contradict more than they agree (one of several
+        same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
+        agrees = bool(self.colour) or bool(self.near)
+        return agrees and self.colour is not False and len(self.elsewhere) <= len(self.near)
+
+    @property
+    def balance(self) -> float:
+        """Agreeing minus contradicting cues, the colour counting ``COLOR_CUE_WEIGHT`` times."""
+        colour = 0.0 if self.colour is None else (COLOR_CUE_WEIGHT if self.colour else -COLOR_CUE_WEIGHT)
+        return colour + len(self.near) - len(self.elsewhere)
+
+    def notes(self) -> str:
+        parts = [] if self.colour is None else [f"colour {'fits' if self.colour else 'contradicts'} {self.colour_words}"]
+        parts += [f"{n} nearby" for n in self.near] + [f"{n} mapped only elsewhere" for n in self.elsewhere]
+        return "; ".join(parts) or "no cue mapped"
+
+
 # --------------------------------------------------------------------------------------------------
 # The backend
 # --------------------------------------------------------------------------------------------------
@@ -302,12 +345,18 @@ class OfflineBackend:
             raise ValueError(f"reasoning.reflection_avoid_weight must lie in [0, 1], got {config.reflection_avoid_weight}")
         if config.context_radius_m <= 0:
             raise ValueError(f"reasoning.context_radius_m must be positive, got {config.context_radius_m}")
+        if config.description_neighbour_radius_m <= 0:
+            raise ValueError(f"reasoning.description_neighbour_radius_m must be positive, got {config.description_neighbour_radius_m}")
+        if config.description_patience_steps < 0:
+            raise ValueError(f"reasoning.description_patience_steps must be >= 0, got {config.description_patience_steps}")
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
         from metanav.reasoning.offline_answer import OfflineAnswerer  # it reuses this module's text helpers
         from metanav.reasoning.offline_judge import OfflineJudge
 
+        self._subtask_start: dict[tuple[str, int], int] = {}  # (episode, subtask) -> step of its first check
+        self._subtask_lock = threading.Lock()
         self._answerer = OfflineAnswerer(self.embedder)
         self._judge = OfflineJudge(self.embedder)
 
@@ -365,7 +414,13 @@ class OfflineBackend:
             goal = question_focus(goal)
         ctx = frontier_context(request, c.context_radius_m)
         nearby = list({int(o.object_id): o for f in request.frontiers for o in ctx[int(f.region_id)]}.values())
-        known = self._object_texts(goal, request.instruction.goal_type, nearby, request.objects) if goal else None
+        parsed = parse_description(goal) if request.instruction.goal_type is GoalType.DESCRIPTION else None
+        cues: dict[int, float] | None = None
+        known = None
+        if parsed is not None and parsed.head:
+            cues = self.description_cues(parsed, nearby)
+        elif goal:
+            known = self._object_texts(goal, request.instruction.goal_type, nearby, request.objects)
         voxels = np.array([max(1, f.num_voxels) for f in request.frontiers], dtype=np.float64)
         size_norm = voxels / voxels.max() if len(voxels) else voxels
         refl = request.reflection
@@ -381,7 +436,10 @@ class OfflineBackend:
             why = f"unexplored prior {novelty:.2f}"
             score = novelty
             if near and goal:
-                sims = self._goal_vs_objects(goal, request.instruction.goal_type, near, request.objects, known)
+                if cues is not None:
+                    sims = np.array([cues[int(o.object_id)] for o in near])
+                else:
+                    sims = self._goal_vs_objects(goal, request.instruction.goal_type, near, request.objects, known)
                 dist = np.array([_dist_to_extent(o.centroid, f) for o in near])
                 weight = 1.0 - 0.5 * np.clip(dist / c.context_radius_m, 0.0, 1.0)
                 dev = (sims - SIM_NEUTRAL) * np.where(sims > SIM_NEUTRAL, weight, 1.0)
@@ -402,6 +460,32 @@ class OfflineBackend:
             reasons[fid] = why
         return scores, reasons
 
+    def description_cues(self, parsed: DescriptionGoal, objs: list[MapObject]) -> dict[int, float]:
+        """Object id -> how strongly this object says "explore here" for a description goal, on the
+        similarity scale of :meth:`_goal_vs_objects` (so the frontier rule is unchanged).
+
+        The head's own category counts fully (1.0 when it is that category); a neighbour the
+        description names ("near the stove") counts at ``NEIGHBOUR_CUE_SHARE`` of its similarity above
+        neutral — it says the head is near, not that it is there; the room ("in the bathroom") at
+        ``ROOM_CUE_SHARE`` (a toilet says "bathroom"). All texts go to the model in one call."""
+        if not objs:
+            return {}
+        cats = sorted({o.category for o in objs})
+        neighbours_named = parsed.neighbour_nouns
+        cue_texts = [parsed.head, *neighbours_named, *([parsed.room] if parsed.room else [])]
+        emb = self.embedder.embed([*cue_texts, *cats, _words(parsed.head)[-1]])  # last: for matching_categories
+        cue, cat = emb[: len(cue_texts)], emb[len(cue_texts) : len(cue_texts) + len(cats)]
+        sims = np.clip(cue @ cat.T, -1.0, 1.0)  # (cues, categories)
+        heads = self.matching_categories(parsed.head, cats)
+        rel = np.where([c in heads for c in cats], 1.0, sims[0])
+        if neighbours_named:
+            best_n = sims[1 : 1 + len(neighbours_named)].max(axis=0)
+            rel = np.maximum(rel, SIM_NEUTRAL + NEIGHBOUR_CUE_SHARE * (best_n - SIM_NEUTRAL))
+        if parsed.room:
+            rel = np.maximum(rel, SIM_NEUTRAL + ROOM_CUE_SHARE * (sims[-1] - SIM_NEUTRAL))
+        by_cat = dict(zip(cats, rel.tolist()))
+        return {int(o.object_id): float(by_cat[o.category]) for o in objs}
+
     def score_frontiers(self, request: FrontierScoringRequest) -> FrontierScores:
         def make(info: CallInfo) -> FrontierScores:
             scores, reasons = self.frontier_scores(request)
@@ -415,22 +499,17 @@ class OfflineBackend:
     # ------------------------------------------------------------------------------ target check
 
     def _target_category_objects(self, request: TargetCheckRequest, goal: str) -> list[MapObject]:
-        """For description / image goals: the objects of the category the goal is about."""
+        """For image goals: the objects of the category the goal picture shows (its first detection),
+        else of the categories closest to the goal text."""
         objs = request.objects
-        kind = request.instruction.goal_type
-        head = ""
-        if kind is GoalType.IMAGE and request.goal_detections:
-            head = request.goal_detections[0]
-        else:
-            cats = sorted({o.category for o in objs})
-            found = [(pos, -len(cat), cat) for cat in cats if (pos := _mentions(goal, cat)) >= 0]
-            if found:
-                head = min(found)[2]
+        head = request.goal_detections[0] if request.goal_detections else ""
         if head:
             sims = self.embedder.similarity(head, [o.category for o in objs])
-            keep = [o for o, s in zip(objs, sims) if o.category == head or s >= self.config.target_threshold]
-            return keep
-        # no category named: the categories closest to the whole goal text
+            return [o for o, s in zip(objs, sims) if o.category == head or s >= self.config.target_threshold]
+        return self._categories_near_text(goal, objs)
+
+    def _categories_near_text(self, goal: str, objs: list[MapObject]) -> list[MapObject]:
+        """Objects of the categories closest to the whole goal text (the goal names no object)."""
         sims = self.embedder.similarity(goal, [o.category for o in objs])
         top = float(sims.max()) if len(sims) else 0.0
         return [o for o, s in zip(objs, sims) if s >= max(0.55, top - 0.05)]
@@ -449,7 +528,13 @@ class OfflineBackend:
             order = sorted(range(len(objs)), key=lambda i: (-round(float(sims[i]), 2), dist[i], objs[i].object_id))
             i = order[0]
             return (objs[i] if sims[i] >= c.target_threshold else None), float(sims[i]), f"{objs[i].category} ~ {goal}"
-        cands = self._target_category_objects(request, goal)
+        if kind is GoalType.DESCRIPTION:
+            parsed = parse_description(goal)
+            if parsed.head:
+                return self._description_match(request, goal, parsed)
+            cands = self._categories_near_text(goal, objs)  # "near the window …": no head to look for
+        else:
+            cands = self._target_category_objects(request, goal)
         if not cands:
             return None, 0.0, "no mapped object of the goal's category"
         self._object_texts(goal, kind, cands, objs)  # one model call for all candidates
@@ -458,8 +543,90 @@ class OfflineBackend:
         ok = scores[i] >= c.target_threshold_instance
         return (cands[i] if ok else None), float(scores[i]), f"{object_text(cands[i], objs)} ~ {goal}"
 
+    # ------------------------------------------------------------------- description goals
+
+    def matching_categories(self, phrase: str, categories: list[str]) -> set[str]:
+        """The map categories a noun phrase of a description names: the category itself, else the
+        longest categories written inside it ("built-in microwave oven" → microwave), else those the
+        embeddings put above ``target_threshold`` (phrase or its last word: "couch" → sofa)."""
+        phrase = phrase.strip().lower()
+        if not phrase or not categories:
+            return set()
+        exact = {c for c in categories if c.lower() == phrase or _mentions(phrase, c) == 0 and len(_words(c)) == len(_words(phrase))}
+        if exact:
+            return exact
+        inside = [c for c in categories if _mentions(phrase, c) >= 0]
+        if inside:
+            longest = max(len(_words(c)) for c in inside)
+            return {c for c in inside if len(_words(c)) == longest}
+        last = _words(phrase)[-1]
+        sims = np.maximum(self.embedder.similarity(phrase, categories), self.embedder.similarity(last, categories))
+        return {c for c, s in zip(categories, sims) if s >= self.config.target_threshold}
+
+    def description_evidence(
+        self, parsed: DescriptionGoal, obj: MapObject, objs: list[MapObject], categories: list[str]
+    ) -> InstanceEvidence:
+        """What the map says about one same-category instance against the description.
+
+        Cues are what the agent has: the instance's mapped mean colour against the colours the
+        description gives the head, and each named neighbour against the map — mapped within
+        ``description_neighbour_radius_m`` of the instance's box agrees; mapped only elsewhere
+        contradicts; not mapped at all says nothing (it may stand in unexplored space)."""
+        evidence = InstanceEvidence(color_agrees(obj, list(parsed.colors)), "/".join(parsed.colors))
+        heads = self.matching_categories(parsed.head, categories)
+        radius = self.config.description_neighbour_radius_m
+        for noun in parsed.neighbour_nouns:
+            cats = self.matching_categories(noun, categories) - heads
+            if not cats:
+                continue
+            mapped = [o for o in objs if o.category in cats and o.object_id != obj.object_id]
+            (evidence.near if any(_box_gap_m(obj, o) <= radius for o in mapped) else evidence.elsewhere).append(noun)
+        return evidence
+
+    def _subtask_steps(self, request: TargetCheckRequest) -> int:
+        """Steps since this subtask's first target check (the agent checks at a subtask's first
+        step; ``request.step`` counts the whole episode, as GOAT subtasks chain)."""
+        key = (request.instruction.episode_id, int(request.instruction.subtask_index))
+        with self._subtask_lock:
+            start = self._subtask_start.setdefault(key, int(request.step))
+            while len(self._subtask_start) > 64:  # only the latest subtasks matter
+                self._subtask_start.pop(next(iter(self._subtask_start)))
+        return max(0, int(request.step) - start)
+
+    def _description_match(
+        self, request: TargetCheckRequest, goal: str, parsed: DescriptionGoal
+    ) -> tuple[MapObject | None, float, str]:
+        """Description goals: only instances of the head's category are candidates; an acceptable one
+        (:attr:`InstanceEvidence.acceptable`) beats the rest, then the cue balance, the embedding
+        score and nearness decide. The best is accepted when acceptable — or, once
+        ``description_patience_steps`` of the subtask have passed, whatever its cues (stopping at a
+        likely instance beats exploring until the budget runs out)."""
+        objs = request.objects
+        categories = sorted({o.category for o in objs})
+        heads = self.matching_categories(parsed.head, categories)
+        cands = [o for o in objs if o.category in heads]
+        if not cands:
+            return None, 0.0, f"no mapped {parsed.head} yet (the object the description is about)"
+        self._object_texts(goal, GoalType.DESCRIPTION, cands, objs)  # one model call for all candidates
+        sims = self.embedder.similarity(goal, [object_text(o, objs) for o in cands])
+        ranked = []
+        for o, sim in zip(cands, sims):
+            ev = self.description_evidence(parsed, o, objs, categories)
+            dist = float(np.linalg.norm((o.centroid - request.agent_position)[[0, 2]]))
+            ranked.append(((ev.acceptable, ev.balance, float(sim), -dist, -int(o.object_id)), o, ev, float(sim)))
+        ranked.sort(key=lambda r: r[0], reverse=True)
+        _, best, ev, sim = ranked[0]
+        score = sim + DESCRIPTION_CUE_WEIGHT * ev.balance
+        why = f"{object_text(best, objs)} ~ {goal} [{ev.notes()}]"
+        if ev.acceptable:
+            return best, score, why
+        if self._subtask_steps(request) >= self.config.description_patience_steps:
+            return best, score, why + " (accepted: patience spent)"
+        return None, score, why + " (too little agreement to stop; exploring on)"
+
     def _instance_score(self, goal: str, obj: MapObject, objs: list[MapObject], detections: list[str]) -> float:
-        """Embedding similarity of goal and instance text, adjusted by colour and neighbour agreement.
+        """Image goals (and descriptions naming no object): embedding similarity of goal and instance
+        text, adjusted by colour and neighbour agreement.
 
         The colour term reads only the colour words right before the object's name in the goal ("the
         small RED ceramic cup on the navy counter"), compared as basic colours so a map's "blue" and a
@@ -568,3 +735,12 @@ def _dist_to_extent(p: np.ndarray, f: Any) -> float:
     hi = np.maximum(f.extent_min, f.extent_max)[[0, 2]]
     q = np.asarray(p, dtype=np.float64)[[0, 2]]
     return float(np.linalg.norm(q - np.clip(q, lo, hi)))
+
+
+def _box_gap_m(a: MapObject, b: MapObject) -> float:
+    """Floor gap (m) between two objects' boxes (0 when they overlap): "near the kitchen counter" is
+    about the counter's edge, not its centre metres away."""
+    lo_a, hi_a = np.minimum(a.bbox_min, a.bbox_max)[[0, 2]], np.maximum(a.bbox_min, a.bbox_max)[[0, 2]]
+    lo_b, hi_b = np.minimum(b.bbox_min, b.bbox_max)[[0, 2]], np.maximum(b.bbox_min, b.bbox_max)[[0, 2]]
+    gap = np.maximum(np.maximum(lo_a - hi_b, lo_b - hi_a), 0.0)
+    return float(np.linalg.norm(gap))
