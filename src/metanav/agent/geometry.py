@@ -27,10 +27,44 @@ def floor_distance(a: np.ndarray, b: np.ndarray) -> float:
 
 def distance_to_box(position: np.ndarray, obj: MapObject) -> float:
     """2D distance (m) from a position to the object's bounding box on the floor (0 inside it)."""
-    p = np.asarray(position, dtype=np.float64)[[0, 2]]
+    return float(box_gap_xz(np.asarray(position, dtype=np.float64)[[0, 2]], obj)[0])
+
+
+def box_gap_xz(points_xz: np.ndarray, obj: MapObject) -> np.ndarray:
+    """(N,) floor distance (m) from each (x, z) point to the object's box (0 inside it).
+
+    The box is the object's mapped extent (M_sem keeps the 1st–99th percentile of its fused points),
+    so this is the distance to its nearest mapped surface, not to its centroid: 1 m from the centre
+    of a 3 m kitchen counter is inside it, 1 m from its end is 1 m away."""
+    pts = np.asarray(points_xz, dtype=np.float64).reshape(-1, 2)
     lo = np.minimum(obj.bbox_min, obj.bbox_max)[[0, 2]]
     hi = np.maximum(obj.bbox_min, obj.bbox_max)[[0, 2]]
-    return float(np.linalg.norm(p - np.clip(p, lo, hi)))
+    gap = np.maximum(np.maximum(lo - pts, pts - hi), 0.0)
+    return np.linalg.norm(gap, axis=1)
+
+
+def cells_near_box(navmap: Any, obj: MapObject, max_distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Map cells whose centres lie within ``max_distance_m`` (floor) of the object's box.
+
+    Returns ``(cells, gaps)``: (N, 2) integer cell indices ``[i, k]`` inside the map and their
+    distances (m) to the box, nearest first. Only the window around the box is scanned."""
+    res = float(navmap.resolution_m)
+    lo = np.minimum(obj.bbox_min, obj.bbox_max)[[0, 2]] - max_distance_m
+    hi = np.maximum(obj.bbox_min, obj.bbox_max)[[0, 2]] + max_distance_m
+    origin = np.asarray(navmap.origin_xz, dtype=np.float64)
+    shape = np.asarray(navmap.shape)
+    c0 = np.clip(np.floor((lo - origin) / res).astype(int), 0, shape)
+    c1 = np.clip(np.floor((hi - origin) / res).astype(int) + 1, 0, shape)
+    if np.any(c1 <= c0):
+        return np.zeros((0, 2), dtype=int), np.zeros(0)
+    ii, kk = np.meshgrid(np.arange(c0[0], c1[0]), np.arange(c0[1], c1[1]), indexing="ij")
+    cells = np.stack([ii.ravel(), kk.ravel()], axis=1)
+    centres = origin + (cells + 0.5) * res
+    gaps = box_gap_xz(centres, obj)
+    keep = gaps <= max_distance_m
+    cells, gaps = cells[keep], gaps[keep]
+    order = np.argsort(gaps, kind="stable")
+    return cells[order], gaps[order]
 
 
 def line_of_sight(navmap: Any, position: np.ndarray, obj: MapObject, margin_m: float = 0.15) -> bool:

@@ -2,10 +2,14 @@
 
 When M_sem changed since the last check (and a planning cycle has passed), the backend is asked
 whether the goal is one of the mapped objects (ledger kind "target_check"). A localized target is
-approached along a path on the agent's own map — to a navigable point that sees it, or optimistically
-through unexplored floor when it was seen from afar — and the subtask ends (STOP / ANSWER) within
-``agent.stop_radius_m`` of it in view, or at the best approach point. A target the agent cannot get
-closer to is given up after ``agent.approach_patience_steps``; exploration (Phase 3) resumes.
+approached along a path on the agent's own map, re-planned every step as the map grows — to the
+navigable cell nearest the object's mapped *surface* (its box, not its centroid) that sees it, or
+optimistically through unexplored floor when it was seen from afar — and the subtask ends (STOP /
+ANSWER) within ``agent.stop_radius_m`` of the box in view, or at the approach point when that is
+within ``FINISH_MARGIN`` × the radius. It never stops far from the target: a target the agent cannot
+get closer to is given up after ``agent.approach_patience_steps`` (stopping only when already
+within the stop radius), exploration (Phase 3) resumes, and the object may be localized again
+``RETRY_AFTER_STEPS`` later.
 """
 
 from __future__ import annotations
@@ -18,17 +22,33 @@ import numpy as np
 
 from metanav.agent.cycles import PlanningCycles
 from metanav.agent.geometry import (
+    cells_near_box,
     distance_to_box,
     floor_distance,
     line_of_sight,
     next_waypoint,
     path_reaches,
     step_polyline,
-    unexplored,
 )
 from metanav.agent.subtask import Finish, StepState, SubtaskLog
 from metanav.reasoning.base import ReasoningBackend, TargetCheckRequest
 from metanav.types import Action, MapObject
+
+# The approach goal: a navigable cell this close (m, floor) to the object's mapped box, or as close as
+# the map allows plus APPROACH_SLACK_M. Navigable cells keep the agent radius + half a cell (0.23 m)
+# from obstacles, so 0.5 m leaves a few rings of cells to choose the shortest walk from.
+APPROACH_GAP_M = 0.5
+APPROACH_SLACK_M = 0.2
+SEARCH_RADIUS_M = 2.0  # cells this far from the box are scanned (the last-resort progress point)
+CENTRE_PULL = 0.5  # m of walking one metre nearer the object's centre is worth (the long side's middle)
+MAX_CANDIDATES = 120  # approach cells whose walk is measured (evenly thinned, nearest the box first)
+LOS_CHECKS = 12  # the cheapest cells tried for a line of sight
+# At the approach point and still farther than stop_radius (no line of sight, or nothing nearer is
+# navigable): stop only within this multiple of stop_radius; farther, keep trying, then give up.
+FINISH_MARGIN = 1.25
+# A given-up target is offered to the target check again after this many steps (the map has grown:
+# a door, the far side of the room may have appeared).
+RETRY_AFTER_STEPS = 8
 
 
 @dataclass
@@ -40,6 +60,15 @@ class GoalState:
     reason: str
     best_distance: float = math.inf  # closest 2D distance (m) to its box so far
     stalled_steps: int = 0  # steps without getting 0.1 m closer
+
+
+@dataclass
+class ApproachPlan:
+    """Where the approach walks to (a floor point) and the path there on the agent's map."""
+
+    point: np.ndarray
+    path: list[np.ndarray]
+    through_unknown: bool = False
 
 
 class KnownTargetNavigator:
@@ -65,7 +94,7 @@ class KnownTargetNavigator:
     def reset_subtask(self) -> None:
         """A new goal: nothing localized, nothing given up, the first step checks."""
         self.goal: GoalState | None = None
-        self._given_up: set[int] = set()
+        self._given_up: dict[int, int] = {}  # object id -> step it was given up
         self.forget()
 
     def forget(self) -> None:
@@ -83,7 +112,7 @@ class KnownTargetNavigator:
 
     def step(self, now: StepState) -> Action | None:
         """Check for the target when due; approach a localized one. None: nothing known, explore."""
-        candidates = [o for o in now.objects if int(o.object_id) not in self._given_up]
+        candidates = [o for o in now.objects if not self._resting(int(o.object_id), now.t)]
         if self.goal is None and now.goal_match is not None and now.goal_match in {int(o.object_id) for o in candidates}:
             # the goal picture matched a mapped object: localized, exactly as a text match would be
             self.goal = GoalState(int(now.goal_match), now.t, f"the goal picture matches object {now.goal_match}")
@@ -99,6 +128,11 @@ class KnownTargetNavigator:
         if self.goal is None:
             return None
         return self._approach(now)
+
+    def _resting(self, object_id: int, t: int) -> bool:
+        """Given up less than RETRY_AFTER_STEPS ago: not a candidate for the target check yet."""
+        since = self._given_up.get(object_id)
+        return since is not None and t - since < RETRY_AFTER_STEPS
 
     def _check_target(self, now: StepState, candidates: list[MapObject]) -> None:
         result = self._backend.check_target(
@@ -130,7 +164,7 @@ class KnownTargetNavigator:
             self._log.fail(f"localized object {goal.object_id} left the map (merged, pruned or rebuilt); re-checking")
             self.forget()  # ask again at once: the target may be there under a new id
             return self.step(now)
-        distance = distance_to_box(position, obj)
+        distance = distance_to_box(position, obj)  # to its nearest mapped surface, not its centroid
         navmap = self._map.navmap
         stop_radius = float(self.config.agent.stop_radius_m)
         if distance <= stop_radius and line_of_sight(navmap, position, obj):
@@ -139,74 +173,97 @@ class KnownTargetNavigator:
             goal.best_distance, goal.stalled_steps = distance, 0
         else:
             goal.stalled_steps += 1
-        approach, path = self._approach_path(position, obj)
-        if path is None or approach is None:
+        plan = self._approach_plan(position, obj, stop_radius)
+        if plan is None:
             return self._give_up(now, obj, distance, "no path to it on the agent's map")
-        at_approach = floor_distance(position, approach) <= 0.25
-        if at_approach and (distance <= 1.5 * stop_radius or goal.stalled_steps > 1):
+        at_approach = floor_distance(position, plan.point) <= 0.25
+        if at_approach and distance <= FINISH_MARGIN * stop_radius:
+            # as close as the map lets it get (a bowl in the middle of a table, a view the 2D map calls blocked)
             return self._finish(now, f"at the best approach point of {obj.category} {obj.object_id} ({distance:.2f} m)")
         if goal.stalled_steps > int(self.config.agent.approach_patience_steps):
             return self._give_up(now, obj, distance, f"no progress for {goal.stalled_steps} steps")
-        waypoint = next_waypoint(position, path, float(self.config.sensor.max_step_m))
-        plan = step_polyline(position, path, float(self.config.sensor.max_step_m))
+        if at_approach:  # arrived where the map ended; nothing nearer is known yet: wait for the map to grow
+            goal.stalled_steps += 1
+        waypoint = next_waypoint(position, plan.path, float(self.config.sensor.max_step_m))
+        steps = step_polyline(position, plan.path, float(self.config.sensor.max_step_m))
         self._cycles.open(now.t, position, f"approach {obj.category} {obj.object_id}", goal.reason, None,
                           now.unknown_volume_m3)
-        return Action.move(waypoint, rationale=f"approach {obj.category} {obj.object_id}", look_at=obj.centroid, path=plan)
+        return Action.move(waypoint, rationale=f"approach {obj.category} {obj.object_id}", look_at=obj.centroid, path=steps)
 
     def _give_up(self, now: StepState, obj: MapObject, distance: float, why: str) -> Action | None:
-        # Close enough to count is better than walking away from it.
-        if distance <= 1.5 * float(self.config.agent.stop_radius_m):
+        # Within the stop radius is better than walking away from it; farther, exploring again (and
+        # retrying the object once the map has grown) beats ending the subtask far from the goal.
+        if distance <= float(self.config.agent.stop_radius_m):
             return self._finish(now, f"stopping {distance:.2f} m from {obj.category} {obj.object_id}: {why}")
         self._log.fail(f"cannot reach localized {obj.category} {obj.object_id} ({why}); exploring again")
-        self._given_up.add(int(obj.object_id))
+        self._given_up[int(obj.object_id)] = now.t
         self.goal = None
         self._log.decision("target", None, f"gave up {obj.category} {obj.object_id}: {why}", gave_up=int(obj.object_id))
         return None
 
-    def _approach_path(self, position: np.ndarray, obj: MapObject) -> tuple[np.ndarray | None, list[np.ndarray] | None]:
-        """A navigable point near the object with the shortest path from the agent, and that path.
+    def _approach_plan(self, position: np.ndarray, obj: MapObject, stop_radius: float) -> ApproachPlan | None:
+        """Where to walk to reach the object, re-planned every step as the map grows.
 
-        Candidates: the nearest navigable point to the centroid and a ring of points around the
-        object's box (a target behind a wall gets approached from its own side of the wall).
+        1. A reachable navigable cell within ``stop_radius`` of the object's box: among the cells at
+           most ``APPROACH_SLACK_M`` farther from the box than the nearest one (and within
+           ``APPROACH_GAP_M`` of it at worst), those that see it on the 2D map first, then the
+           shortest walk (+ a pull toward the object's middle, where a long object is seen whole).
+        2. Else floor next to the box the map has not seen yet: walk there through unknown space
+           (optimistic planning, as a robot would); the map fills in on the way.
+        3. Else the reachable cell nearest to the box (progress; the patience decides).
         """
         navmap = self._map.navmap
-        centroid = np.asarray(obj.centroid, dtype=np.float64)
-        half = 0.5 * np.maximum(np.asarray(obj.size, dtype=np.float64)[[0, 2]], 0.0)
-        radius = float(np.linalg.norm(half)) + 0.45
-        candidates: list[np.ndarray] = []
-        unseen: list[np.ndarray] = []  # ring points on floor the map has not seen yet
-        nearest = navmap.nearest_navigable(centroid)
-        if nearest is not None:
-            candidates.append(np.asarray(nearest, dtype=np.float64))
-        for angle in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):
-            p = centroid.copy()
-            p[0] += radius * math.cos(angle)
-            p[2] += radius * math.sin(angle)
-            p[1] = position[1]
-            if navmap.is_navigable(p):
-                candidates.append(p)
-            elif unexplored(navmap, p):
-                unseen.append(p)
-        if not candidates and not unseen:
-            return None, None
-        if not candidates:
-            candidates = unseen[:1]
-        points = np.array(candidates)
-        dist = np.asarray(navmap.distances_from(position, points), dtype=np.float64)
-        # prefer points that see the object, then the shortest walk
-        blind = np.array([0 if line_of_sight(navmap, p, obj) else 1 for p in points])
-        for i in np.lexsort((dist, blind)):
-            if not np.isfinite(dist[i]):
-                continue
-            path = navmap.plan_path(position, points[i])
-            if path_reaches(path, points[i], 0.3):
-                return points[i], [np.asarray(p, dtype=np.float64) for p in path]
-        # Seen from afar across unexplored floor: head there through unknown space (optimistic
-        # planning, as a robot would), the map fills in on the way.
-        pool = np.array(candidates + unseen)
-        euclid = np.array([floor_distance(position, p) for p in pool])
-        for i in np.argsort(euclid)[:4]:
-            path = navmap.plan_path(position, pool[i], allow_unknown=True)
-            if path_reaches(path, pool[i], 0.3):
-                return pool[i], [np.asarray(p, dtype=np.float64) for p in path]
-        return None, None
+        cells, gaps = cells_near_box(navmap, obj, SEARCH_RADIUS_M)
+        if not len(cells):
+            return None
+        navigable = np.asarray(navmap.navigable)[cells[:, 0], cells[:, 1]]
+        if navigable.any():
+            reach = np.asarray(navmap.reachable_from(position))[cells[:, 0], cells[:, 1]]
+            navigable &= reach
+        if navigable.any() and float(gaps[navigable].min()) <= stop_radius:
+            limit = min(max(APPROACH_GAP_M, float(gaps[navigable].min()) + APPROACH_SLACK_M), stop_radius)
+            chosen = self._best_cell(position, obj, cells[navigable & (gaps <= limit)])
+            if chosen is not None:
+                return chosen
+        explored = np.asarray(navmap.explored)[cells[:, 0], cells[:, 1]]
+        inflated = np.asarray(navmap.inflated)[cells[:, 0], cells[:, 1]]
+        unseen = ~explored & ~inflated & (gaps <= stop_radius)
+        if unseen.any():
+            pts = self._cell_points(navmap, cells[unseen], position)
+            order = np.argsort([floor_distance(position, p) for p in pts])
+            for i in order[:4]:
+                path = navmap.plan_path(position, pts[i], allow_unknown=True)
+                if path_reaches(path, pts[i], 0.3):
+                    return ApproachPlan(pts[i], [np.asarray(p, dtype=np.float64) for p in path], through_unknown=True)
+        if navigable.any():
+            nearest = self._cell_points(navmap, cells[navigable][:1], position)[0]
+            path = navmap.plan_path(position, nearest)
+            if path_reaches(path, nearest, 0.3):
+                return ApproachPlan(nearest, [np.asarray(p, dtype=np.float64) for p in path])
+        return None
+
+    def _best_cell(self, position: np.ndarray, obj: MapObject, cells: np.ndarray) -> ApproachPlan | None:
+        """Of candidate cells near the box: in view first, then walk + pull to the middle; with a path."""
+        navmap = self._map.navmap
+        if len(cells) > MAX_CANDIDATES:
+            cells = cells[np.linspace(0, len(cells) - 1, MAX_CANDIDATES).astype(int)]
+        pts = self._cell_points(navmap, cells, position)
+        walk = np.asarray(navmap.distances_from(position, pts), dtype=np.float64)
+        centre = np.array([floor_distance(p, obj.centroid) for p in pts])
+        cost = walk + CENTRE_PULL * centre
+        finite = np.isfinite(cost)
+        if not finite.any():
+            return None
+        order = [int(i) for i in np.argsort(cost) if finite[i]]
+        in_view = [i for i in order[:LOS_CHECKS] if line_of_sight(navmap, pts[i], obj)]
+        for i in in_view + order[:LOS_CHECKS]:
+            path = navmap.plan_path(position, pts[i])
+            if path_reaches(path, pts[i], 0.3):
+                return ApproachPlan(pts[i], [np.asarray(p, dtype=np.float64) for p in path])
+        return None
+
+    @staticmethod
+    def _cell_points(navmap: Any, cells: np.ndarray, position: np.ndarray) -> np.ndarray:
+        pts = np.asarray(navmap.cells_to_world(cells), dtype=np.float64)
+        pts[:, 1] = position[1]
+        return pts
