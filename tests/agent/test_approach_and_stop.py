@@ -168,3 +168,16 @@ def test_cells_near_box_sorted_and_bounded() -> None:
     cells, gaps = cells_near_box(navmap, obj, 0.5)
     assert len(cells) and np.all(np.diff(gaps) >= 0) and gaps.max() <= 0.5
     assert np.all((cells >= 0) & (cells < SIZE))
+
+
+def test_walks_on_from_the_edge_of_the_stop_radius_to_a_nearer_cell() -> None:
+    obj = counter()
+    nav, stops = navigator(NavigableMap(*grids(obj), (0.0, 0.0), RES, 0.0, 0.18))
+    localize(nav, obj)
+    edge = (5.0, 4.25)  # 0.75 m in front of the counter, in view: inside the 0.8 m radius
+    action = nav.step(state(edge, obj, 1))
+    assert action is not None and action.kind == ActionKind.MOVE and not stops
+    nearer = np.asarray(action.target)
+    assert distance_to_box(nearer, obj) < 0.6
+    action = nav.step(state((nearer[0], nearer[2]), obj, 2))
+    assert action is not None and action.kind == ActionKind.STOP

@@ -43,6 +43,10 @@ SEARCH_RADIUS_M = 2.0  # cells this far from the box are scanned (the last-resor
 CENTRE_PULL = 0.5  # m of walking one metre nearer the object's centre is worth (the long side's middle)
 MAX_CANDIDATES = 120  # approach cells whose walk is measured (evenly thinned, nearest the box first)
 LOS_CHECKS = 12  # the cheapest cells tried for a line of sight
+# In view within stop_radius, the agent still walks on to an approach cell that is CLOSER_BY_M nearer
+# the box unless it is already within CLOSE_ENOUGH_M (one more step at most, for a surer stop).
+CLOSE_ENOUGH_M = 0.6
+CLOSER_BY_M = 0.15
 # At the approach point and still farther than stop_radius (no line of sight, or nothing nearer is
 # navigable): stop only within this multiple of stop_radius; farther, keep trying, then give up.
 FINISH_MARGIN = 1.25
@@ -167,13 +171,13 @@ class KnownTargetNavigator:
         distance = distance_to_box(position, obj)  # to its nearest mapped surface, not its centroid
         navmap = self._map.navmap
         stop_radius = float(self.config.agent.stop_radius_m)
-        if distance <= stop_radius and line_of_sight(navmap, position, obj):
+        plan = self._approach_plan(position, obj, stop_radius)
+        if distance <= stop_radius and line_of_sight(navmap, position, obj) and not _nearer(plan, obj, distance):
             return self._finish(now, f"within {distance:.2f} m of {obj.category} {obj.object_id}, in view")
         if distance < goal.best_distance - 0.1:
             goal.best_distance, goal.stalled_steps = distance, 0
         else:
             goal.stalled_steps += 1
-        plan = self._approach_plan(position, obj, stop_radius)
         if plan is None:
             return self._give_up(now, obj, distance, "no path to it on the agent's map")
         at_approach = floor_distance(position, plan.point) <= 0.25
@@ -267,3 +271,12 @@ class KnownTargetNavigator:
         pts = np.asarray(navmap.cells_to_world(cells), dtype=np.float64)
         pts[:, 1] = position[1]
         return pts
+
+
+def _nearer(plan: ApproachPlan | None, obj: MapObject, distance: float) -> bool:
+    """A known, reachable approach cell is meaningfully nearer the box than ``distance`` (m), and the
+    agent is not yet within CLOSE_ENOUGH_M: walk on rather than stop at the edge of the radius
+    (the benchmark's view points are unknown to the agent; the nearer the surface, the surer)."""
+    if distance <= CLOSE_ENOUGH_M or plan is None or plan.through_unknown:
+        return False
+    return distance_to_box(plan.point, obj) < distance - CLOSER_BY_M
