@@ -181,3 +181,27 @@ def test_walks_on_from_the_edge_of_the_stop_radius_to_a_nearer_cell() -> None:
     assert distance_to_box(nearer, obj) < 0.6
     action = nav.step(state((nearer[0], nearer[2]), obj, 2))
     assert action is not None and action.kind == ActionKind.STOP
+
+
+def test_a_move_stopped_on_its_plan_leaves_a_bump_that_later_maps_avoid() -> None:
+    from metanav.agent.motion import MotionMonitor
+
+    obj = counter()
+    navmap = NavigableMap(*grids(obj), (0.0, 0.0), RES, 0.0, 0.18)
+    monitor = MotionMonitor(1.0)
+    start = np.array([2.0, 0.0, 2.0])
+    plan = [np.array([2.5, 0.0, 2.0]), np.array([3.0, 0.0, 2.0])]
+    monitor.remember(start, Action.move(plan[-1], path=plan))
+    stopped = np.array([2.3, 0.0, 2.0])  # ran into something 0.3 m along the plan
+    monitor.blocked_limit_reached(stopped)
+    assert len(monitor.bumps) == 1 and monitor.bumps[0][0] == pytest.approx(2.3 + 0.12)
+    assert navmap.is_navigable(np.array([2.45, 0.0, 2.0]))
+    monitor.apply_bumps(navmap, 0.0)
+    assert not navmap.is_navigable(np.array([2.45, 0.0, 2.0]))
+    path = navmap.plan_path(stopped, np.array([3.0, 0.0, 2.0]))
+    assert path is not None and all(navmap.is_navigable(p) for p in path)
+    assert max(abs(float(p[2]) - 2.0) for p in path) >= 0.1  # the straight line is blocked: it goes around
+    # a move the world deflected sideways (off the plan) leaves no bump
+    monitor.remember(start, Action.move(plan[-1], path=plan))
+    monitor.blocked_limit_reached(np.array([2.0, 0.0, 2.6]))
+    assert len(monitor.bumps) == 1

@@ -131,6 +131,7 @@ class MetaNavAgent:
             self._on_blocked()
         self.log.report.trajectory.append(position.copy())
         self._perceive(observations)
+        self.motion.apply_bumps(self.map.navmap, float(position[1]))  # where moves ran into the unmapped
         objects = list(self.map.objects())
         t0 = time.perf_counter()
         goal_match = self.goal_picture.update(objects, observations)

@@ -110,6 +110,17 @@ class NavigableMap:
         grid[i0:i1, k0:k1] |= stamp[i0 - (i - r) : i1 - (i - r), k0 - (k - r) : k1 - (k - r)]
 
     # --- queries ---------------------------------------------------------------------------------
+    def block(self, points: np.ndarray, radius_m: float) -> None:
+        """Cells within ``radius_m`` of each floor point stop being navigable: places the agent bumped
+        into that its map showed free (agent/motion.py). Cached plans are dropped."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        mask = np.zeros(self.shape, dtype=bool)
+        for p in pts:
+            self._stamp(mask, *self.world_to_cell(p), disk(max(radius_m / self.resolution_m, 0.5)))
+        self.navigable &= ~mask
+        self._costs_cache.clear()
+        self._nearest_idx = None
+
     def is_navigable(self, point: np.ndarray) -> bool:
         i, k = self.world_to_cell(point)
         return self.in_bounds(i, k) and bool(self.navigable[i, k])
