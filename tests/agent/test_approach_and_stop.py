@@ -100,7 +100,7 @@ def test_stops_by_surface_distance_where_centroid_distance_would_walk_on() -> No
 
 def test_approach_goal_is_next_to_the_long_side_not_on_a_ring_around_the_centroid() -> None:
     obj = counter()
-    nav, stops = navigator(NavigableMap(*grids(obj), (0.0, 0.0), RES, 0.0, 0.18))
+    nav, _ = navigator(NavigableMap(*grids(obj), (0.0, 0.0), RES, 0.0, 0.18))
     localize(nav, obj)
     start = (5.0, 1.0)  # 4 m in front of the counter's middle
     plan = nav._approach_plan(np.array([start[0], 0.0, start[1]]), obj, 0.8)
@@ -156,7 +156,7 @@ def test_gives_up_then_offers_the_target_again_after_retry_steps() -> None:
 def test_seen_across_unknown_floor_is_approached_through_it() -> None:
     obj = counter()
     explored, obstacle = grids(obj, explored_rows=slice(0, 26))  # unknown beyond z = 2.6, no wall
-    nav, stops = navigator(NavigableMap(explored, obstacle, (0.0, 0.0), RES, 0.0, 0.18))
+    nav, _ = navigator(NavigableMap(explored, obstacle, (0.0, 0.0), RES, 0.0, 0.18))
     plan = nav._approach_plan(np.array([5.0, 0.0, 1.0]), obj, 0.8)
     assert plan is not None and plan.through_unknown
     assert distance_to_box(plan.point, obj) <= 0.8
