@@ -50,18 +50,22 @@ class ImageGoalConfig:
     inliers_half: float = 10.0  # n_half: inliers at which the feature term reaches 0.5
     colour_weight: float = 0.7  # w_colour
     central_fraction: float = 0.6  # goal keypoints are taken from this central box (the goal is centred)
-    colour_fraction: float = 0.35  # central box of the goal picture whose colours describe the object
+    # central box of the goal picture whose colours describe the object: the goal sits at the centre and
+    # often covers only a few % of the frame, so a small box is mostly object. On development seeds
+    # 1000-1003 (160 same-category pairs, bench/bench_image_goal.py) A's crop beat B's by ≥ 0.1 in colour
+    # similarity in 0.77 of pairs with 0.35, 0.86 with 0.2.
+    colour_fraction: float = 0.2
     # a candidate names the goal when its score reaches this AND its matches verified geometrically
     # (≥ min_inliers; whole frames ≥ frame_inlier_factor × min_inliers): colour alone never names it.
     # Tuned on development seeds 1000-1002 with bench/bench_image_goal.py.
     threshold: float = 0.4
     frame_inlier_factor: float = 2.0
-    # ... or, without verification, when the best object's score reaches strong_threshold and beats
-    # every other mapped object's best score by margin (the goal stands out among what was seen).
-    # Tuned on development seed 1000 (GOAT, 4 episodes: the best-scoring object was the goal
-    # instance in 6 of 7 image subtasks at 0.48-0.78; the one wrong best scored 0.56).
-    strong_threshold: float = 0.58
-    margin: float = 0.1
+    # ... or, without verification, when the best-ranked mapped object's score reaches strong_threshold
+    # and beats the second-best mapped object's by margin (the goal stands out among what was seen).
+    # Tuned on development seeds 1000-1003 (160 same-category pairs, bench/bench_image_goal.py): A
+    # accepted over B and B below the floor in 0.55 of pairs, B above the floor alone in 0.16.
+    strong_threshold: float = 0.42
+    margin: float = 0.08
     max_feature_candidates: int = 6  # per update, only the crops closest in colour get feature matching
     min_side_px: int = 32  # smaller goal pictures are refused
     min_contrast: float = 2.0  # grey-level std below this = a blank picture
@@ -97,6 +101,7 @@ class ImageGoalMatch:
     colour: float
     source: str
     per_object: dict[int, float] = field(default_factory=dict)  # best score seen per map object
+    evidence: dict[int, Evidence] = field(default_factory=dict)  # the evidence behind each best score
 
 
 @dataclass
@@ -175,11 +180,12 @@ class ImageGoalMatcher:
         self._crop_cache: dict[tuple[int, int], _Features] = {}
         self.best: ImageGoalMatch | None = None  # best evidence of any kind (for the record)
         self.verified: ImageGoalMatch | None = None  # best evidence with enough RANSAC inliers
+        self._mapped: set[int] | None = None  # ids mapped at the last update (None: not updated yet)
 
     # ---- goal ------------------------------------------------------------------------------------
     def set_goal(self, image: object) -> str | None:
         """Take a new goal picture; returns None, or the problem with it (then nothing will match)."""
-        self._goal, self.best, self.verified = None, None, None
+        self._goal, self.best, self.verified, self._mapped = None, None, None, None
         self._crop_cache.clear()
         problem = check_goal_picture(image, self.config)
         if problem is not None:
@@ -322,12 +328,16 @@ class ImageGoalMatcher:
     # ---- one update ------------------------------------------------------------------------------------
     def update(self, objects: Sequence[MapObject], frames: Sequence[Observation] = ()) -> ImageGoalMatch | None:
         """Score every map object's best view and the given frames; keep the best evidence per object.
-        Returns the best match so far (above the threshold or not), None without a usable goal."""
+
+        Every crop gets the colour term (cheap); the ``max_feature_candidates`` closest in colour also
+        get feature matching. Evidence accumulates over steps: an object keeps its best score of any
+        view so far. Returns the best match so far (accepted or not), None without a usable goal."""
         if self._goal is None:
             return None
         c = self.config
         best = self.best or ImageGoalMatch(None, 0.0, 0, 0.0, "")
         verified = self.verified or ImageGoalMatch(None, 0.0, 0, 0.0, "")
+        self._mapped = {int(o.object_id) for o in objects}
         crops = []
         for obj in objects:
             if obj.best_view is None or min(obj.best_view.shape[:2]) < 8:
@@ -337,8 +347,11 @@ class ImageGoalMatcher:
             feats = self._crop_features(key, view)
             crops.append((colour_similarity(self._goal.colour_hist, feats.colour_hist), int(obj.object_id), key, view))
         crops.sort(key=lambda x: -x[0])  # colour first: features only for the closest few
-        for _, oid, key, view in crops[: int(c.max_feature_candidates)]:
-            ev = self.match_crop(view, key)
+        for rank, (colour, oid, key, view) in enumerate(crops):
+            if rank < int(c.max_feature_candidates):
+                ev = self.match_crop(view, key)
+            else:  # far in colour: the colour term alone (features could add at most 1 − w_colour)
+                ev = Evidence(self._score(0, colour), 0, colour, "crop")
             self._keep(best, oid, ev)
             if ev.inliers >= int(c.min_inliers):
                 self._keep(verified, oid, ev)
@@ -353,21 +366,39 @@ class ImageGoalMatcher:
 
     @staticmethod
     def _keep(best: ImageGoalMatch, object_id: int, ev: Evidence) -> None:
-        best.per_object[object_id] = max(best.per_object.get(object_id, 0.0), ev.score)
+        if ev.score > best.per_object.get(object_id, -1.0):
+            best.per_object[object_id] = ev.score
+            best.evidence[object_id] = ev
         if ev.score > best.score:
             best.object_id, best.score, best.inliers, best.colour, best.source = object_id, ev.score, ev.inliers, ev.colour, ev.source
 
+    def ranking(self) -> list[tuple[int, float]]:
+        """(object id, best score so far) of the objects mapped at the last update, best first."""
+        b = self.best
+        if b is None:
+            return []
+        mapped = self._mapped
+        scores = [(oid, s) for oid, s in b.per_object.items() if mapped is None or oid in mapped]
+        return sorted(scores, key=lambda x: (-x[1], x[0]))
+
     def accepted(self) -> ImageGoalMatch | None:
         """The match that names the goal: the best geometrically verified one reaching the threshold,
-        else the best one if it is strong and stands out from every other object by the margin."""
+        else the best-ranked mapped object when its score reaches ``strong_threshold`` and beats the
+        second-best mapped object's by ``margin`` (the goal stands out among what was seen)."""
         c = self.config
         v = self.verified
-        if v is not None and v.object_id is not None and v.score >= float(c.threshold):
+        if v is not None and v.object_id is not None and v.score >= float(c.threshold) and (
+            self._mapped is None or v.object_id in self._mapped
+        ):
             return v
-        b = self.best
-        if b is None or b.object_id is None or b.score < float(c.strong_threshold):
+        ranked = self.ranking()
+        if not ranked:
             return None
-        others = [score for oid, score in b.per_object.items() if oid != b.object_id]
-        if not others or b.score - max(others) >= float(c.margin):
-            return b
-        return None
+        top, score = ranked[0]
+        second = ranked[1][1] if len(ranked) > 1 else 0.0
+        if score < float(c.strong_threshold) or score - second < float(c.margin):
+            return None
+        ev = self.best.evidence.get(top) if self.best is not None else None
+        if ev is None:
+            return ImageGoalMatch(top, score, 0, 0.0, "", dict(self.best.per_object) if self.best else {})
+        return ImageGoalMatch(top, score, ev.inliers, ev.colour, ev.source, dict(self.best.per_object))
