@@ -5,7 +5,9 @@ For every category with two or more reachable instances in a house, the goal pic
 GOAT-style image goal) is matched against the crop an agent would store for A and for B (the view
 from the instance's best view point with the default sensor, the instance's box plus 1/8 padding,
 downscaled to the map's best-view size — the same crop rule as ``mapping/semantic_map.py``).
-Printed: the pair rate (score_A ≥ threshold > score_B), A-above and B-below rates, the rate at a
+Printed: the pair rate under the two acceptance rules of ``ImageGoalMatcher.accepted`` — verified
+(score ≥ threshold with ≥ min_inliers RANSAC inliers) and ranking (score ≥ strong_threshold and ≥ margin
+above the other instance; B alone must stay below the floor) — the A-above and B-below rates at a
 range of thresholds (for tuning: development seeds only), and the time per crop match.
 
 Run: ``.venv/bin/python bench/bench_image_goal.py [--seeds 1000 1001 …] [--features sift]``.
@@ -108,6 +110,11 @@ def report(pairs: list[Pair], cfg: ImageGoalConfig, label: str) -> None:
     print(f"{len(pairs)} ordered same-category pairs from {label}, features {cfg.features}, {ms:.1f} ms per crop match")
     print(f"  acceptance rule (score >= {thr:.2f} and >= {k} inliers): pair rate (A accepted, B not) "
           f"{np.mean(acc_a & ~acc_b):.2f}, A accepted {np.mean(acc_a):.2f}, B not accepted {np.mean(~acc_b):.2f}")
+    floor, margin = cfg.strong_threshold, cfg.margin
+    ranked_a, alone_b = (sa >= floor) & (sa - sb >= margin), sb >= floor
+    print(f"  ranking rule (score >= {floor:.2f} and >= {margin:.2f} above the other): pair rate (A named over B, "
+          f"B below the floor alone) {np.mean(ranked_a & ~alone_b):.2f}, A named {np.mean(ranked_a):.2f}, "
+          f"B above the floor alone {np.mean(alone_b):.2f}")
     print(f"  score alone: A > B {np.mean(sa > sb):.2f}; pair rate (A >= thr > B) {np.mean((sa >= thr) & (sb < thr)):.2f}")
     print("  threshold  pair-rate(score alone)  A-above  B-below")
     for t in np.arange(0.2, 0.75, 0.05):

@@ -165,3 +165,21 @@ def test_the_harness_judges_whether_the_match_named_the_goal_instance() -> None:
     r = record()
     _score_image_match(r, subtask, None)
     assert r.image_match_score is None and r.image_match_true_instance is None
+
+
+def test_the_ranking_counts_only_objects_mapped_now_and_every_crop_is_a_rival() -> None:
+    """An object that left the map (merged, pruned) neither names the goal nor blocks it; a crop far
+    in colour still enters the ranking (by colour), so the margin is taken over all mapped objects."""
+    picture = _textured(128, 128, 3)
+    matcher = ImageGoalMatcher(ImageGoalConfig(max_feature_candidates=1))
+    assert matcher.set_goal(picture) is None
+    same = MapObject(7, "sofa", 0.9, np.zeros(3), -np.ones(3), np.ones(3), best_view=picture)
+    others = [MapObject(10 + i, "sofa", 0.9, np.ones(3), np.zeros(3), 2 * np.ones(3), best_view=_textured(128, 128, 20 + i))
+              for i in range(3)]
+    matcher.update([same, *others])
+    assert {oid for oid, _ in matcher.ranking()} == {7, 10, 11, 12}  # only one got features, all are ranked
+    assert matcher.accepted() is not None and matcher.accepted().object_id == 7
+    matcher.update(others)  # object 7 left the map
+    assert 7 not in {oid for oid, _ in matcher.ranking()}
+    accepted = matcher.accepted()
+    assert accepted is None or accepted.object_id != 7

@@ -18,7 +18,8 @@ statistics of the central region (hue–saturation histograms, Bhattacharyya dis
 
 with n the RANSAC inliers (0 below ``min_inliers``). A candidate names the goal when its score
 reaches ``threshold`` and its matches verified geometrically, or when its score reaches
-``strong_threshold`` and beats every other mapped object's by ``margin``.
+``strong_threshold`` and beats the second-best object mapped now by ``margin`` (every mapped crop is
+scored, by colour at least; objects that left the map are no rivals).
 Thresholds are tuned on development seeds only (docs/mapping.md, "Image goals").
 
 Bad goal pictures (not H×W×3, smaller than ``min_side_px``, blank) are refused with one clear line
@@ -50,11 +51,11 @@ class ImageGoalConfig:
     inliers_half: float = 10.0  # n_half: inliers at which the feature term reaches 0.5
     colour_weight: float = 0.7  # w_colour
     central_fraction: float = 0.6  # goal keypoints are taken from this central box (the goal is centred)
-    # central box of the goal picture whose colours describe the object: the goal sits at the centre and
-    # often covers only a few % of the frame, so a small box is mostly object. On development seeds
-    # 1000-1003 (160 same-category pairs, bench/bench_image_goal.py) A's crop beat B's by ≥ 0.1 in colour
-    # similarity in 0.77 of pairs with 0.35, 0.86 with 0.2.
-    colour_fraction: float = 0.2
+    # central box of the goal picture whose colours describe the object. On development seeds 1000-1003
+    # (160 same-category pairs) a 0.2 box separates A from B better (colour gap ≥ 0.1 in 0.86 of pairs,
+    # 0.77 with 0.35), but it raises every score, and with it the rate of early wrong acceptances under
+    # the ranking rule; kept at 0.35 until a dev-seed evaluation shows the 0.2 box helps (docs/mapping.md).
+    colour_fraction: float = 0.35
     # a candidate names the goal when its score reaches this AND its matches verified geometrically
     # (≥ min_inliers; whole frames ≥ frame_inlier_factor × min_inliers): colour alone never names it.
     # Tuned on development seeds 1000-1002 with bench/bench_image_goal.py.
@@ -62,10 +63,13 @@ class ImageGoalConfig:
     frame_inlier_factor: float = 2.0
     # ... or, without verification, when the best-ranked mapped object's score reaches strong_threshold
     # and beats the second-best mapped object's by margin (the goal stands out among what was seen).
-    # Tuned on development seeds 1000-1003 (160 same-category pairs, bench/bench_image_goal.py): A
-    # accepted over B and B below the floor in 0.55 of pairs, B above the floor alone in 0.16.
-    strong_threshold: float = 0.42
-    margin: float = 0.08
+    # Tuned on development seed 1000 (GOAT, 4 episodes: the best-scoring object was the goal
+    # instance in 6 of 7 image subtasks at 0.48-0.78; the one wrong best scored 0.56). A lower floor
+    # (0.42, margin 0.08, 0.2 colour box) named A over B in 0.55 of same-category pairs, but on dev
+    # seed 1000 (46 GOAT subtasks) it accepted objects seen early that were not the goal: image SR
+    # unchanged (3 of 13), wrong instances 0 → 4. Early acceptance needs re-checking (docs/mapping.md).
+    strong_threshold: float = 0.58
+    margin: float = 0.1
     max_feature_candidates: int = 6  # per update, only the crops closest in colour get feature matching
     min_side_px: int = 32  # smaller goal pictures are refused
     min_contrast: float = 2.0  # grey-level std below this = a blank picture
