@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -39,8 +39,12 @@ class FrontierExplorer:
         cycles: PlanningCycles,
         log: SubtaskLog,
         finish: Finish,
+        forget_obstacles: Callable[[], int] | None = None,
     ) -> None:
+        """``forget_obstacles`` clears obstacles the agent added to its own map (bumps, see
+        agent/motion.py) and says how many; called when no frontier is reachable."""
         self.config = config
+        self._forget_obstacles = forget_obstacles
         self._backend = backend
         self._map = spatial_memory
         self._memory = memory
@@ -124,7 +128,11 @@ class FrontierExplorer:
     def _explore_without_frontiers(self, now: StepState) -> Action:
         """No usable frontier: look toward the largest unknown direction, then end gracefully."""
         position = now.position
-        self._no_frontier_steps += 1
+        forgotten = self._forget_obstacles() if self._forget_obstacles is not None else 0
+        if forgotten:  # the next map is built without them: this step does not count toward giving up
+            self._log.fail(f"no reachable frontier: forgot {forgotten} remembered bumps (a costmap reset)")
+        else:
+            self._no_frontier_steps += 1
         patience = int(self.config.agent.empty_frontier_patience)
         if self._no_frontier_steps > patience:
             self._log.fail(f"no reachable frontier for {self._no_frontier_steps} steps: ending the subtask")

@@ -72,7 +72,8 @@ class MetaNavAgent:
         self.motion = MotionMonitor(float(config.sensor.max_step_m))
         self.reflection = ReflectionPhase(reasoning, rc, self.memory, self.log)
         self.explorer = FrontierExplorer(
-            config, reasoning, self.map, self.memory, self.reflection.reflector, self.cycles, self.log, self._finish
+            config, reasoning, self.map, self.memory, self.reflection.reflector, self.cycles, self.log, self._finish,
+            forget_obstacles=self.motion.forget_bumps,
         )
         self.known_target = KnownTargetNavigator(config, reasoning, self.map, self.cycles, self.log, self._finish)
         self.planner = self.explorer.planner

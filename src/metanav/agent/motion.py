@@ -11,6 +11,11 @@ polyline is remembered as a *bump* and made non-navigable in every later map of 
 (:meth:`MotionMonitor.apply_bumps`), as a robot's bumper or costmap would — otherwise every plan from
 there leaves through the same gap the world lacks and the agent stands still for the rest of the
 episode (dev seed 1000, episode 0: 60 steps at one spot).
+
+Bumps are guesses and can wall the agent in (report seed 5000, episode 0: after two blocked moves
+no frontier was reachable again and all ten subtasks ended after 3 steps). So, like a navigation
+stack's "clear costmap" recovery, the explorer forgets them (:meth:`MotionMonitor.forget_bumps`)
+when no frontier is reachable, before it counts that step toward giving up.
 """
 
 from __future__ import annotations
@@ -65,6 +70,12 @@ class MotionMonitor:
         here = [b for b in self.bumps if abs(float(b[1]) - height_m) < STOREY_M]
         if here and hasattr(navmap, "block"):
             navmap.block(np.array(here), BUMP_RADIUS_M)
+
+    def forget_bumps(self) -> int:
+        """Drop every remembered bump (the recovery above); returns how many there were."""
+        count = len(self.bumps)
+        self.bumps = []
+        return count
 
     def _note_bump(self, position: np.ndarray) -> None:
         """A blocked move that stopped on its polyline: remember the point just ahead along it."""
