@@ -13,7 +13,8 @@ Three steps, all from this one script:
    in subprocesses, alternating passes so both see the same machine load, and print both tables
    and whether every update's digest is equal.
 
-    .venv/bin/python bench/bench_d1.py --ref /work/wt/d1speed-base [--passes 2]
+    git worktree add --detach /tmp/metanav-d1-ref 0f25916     # once: the commit before the D1 second pass
+    .venv/bin/python bench/bench_d1.py [--ref /tmp/metanav-d1-ref] [--passes 2]
 """
 
 from __future__ import annotations
@@ -196,7 +197,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("mode", nargs="?", choices=("compare", "record", "replay"), default="compare")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA, help="recorded updates (.npz)")
-    parser.add_argument("--ref", type=Path, default=Path("/work/wt/d1speed-base"), help="reference checkout")
+    parser.add_argument("--ref", type=Path, default=Path("/tmp/metanav-d1-ref"), help="reference checkout")
     parser.add_argument("--passes", type=int, default=2, help="replays per checkout, alternating")
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seed", type=int, default=1000)
@@ -215,7 +216,8 @@ def main() -> None:
     if (args.ref / "src" / "metanav").is_dir():
         trees["reference"] = args.ref
     else:
-        print(f"no reference checkout at {args.ref} (git worktree add --detach {args.ref} <commit>); this one alone")
+        print(f"no reference checkout at {args.ref}: make one with `git worktree add --detach {args.ref} 0f25916`; "
+              "this checkout alone")
     runs: dict[str, list[dict]] = {name: [] for name in trees}
     load = [os.getloadavg()[0]]
     for _ in range(args.passes):
