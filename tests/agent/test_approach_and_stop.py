@@ -49,6 +49,14 @@ def grids(obj: MapObject, explored_rows: slice | None = None) -> tuple[np.ndarra
     return explored, obstacle
 
 
+def walled_off(obj: MapObject) -> NavigableMap:
+    """Explored only for z < 2.5 m, closed by a wall row at z = 2.5: no unknown floor leads from the
+    agent to the counter, and the nearest reachable cell is ~2.2 m from it."""
+    explored, obstacle = grids(obj, explored_rows=slice(0, 26))
+    obstacle[:, 25] = True
+    return NavigableMap(explored, obstacle, (0.0, 0.0), RES, 0.0, 0.18)
+
+
 class FixedMemory:
     """What the navigator reads of the spatial memory: its navigable map."""
 
@@ -121,11 +129,7 @@ def test_approach_goal_is_next_to_the_long_side_not_on_a_ring_around_the_centroi
 
 def test_never_stops_far_away_when_the_map_ends_short_of_the_target() -> None:
     obj = counter()
-    # explored only for z < 2.5 m; a wall row at z = 2.5 closes the explored part, so no unknown floor
-    # leads from the agent to the counter and the nearest reachable cell is ~2.2 m from it
-    explored, obstacle = grids(obj, explored_rows=slice(0, 26))
-    obstacle[:, 25] = True
-    nav, stops = navigator(NavigableMap(explored, obstacle, (0.0, 0.0), RES, 0.0, 0.18))
+    nav, stops = navigator(walled_off(obj))
     localize(nav, obj)
     position = np.array([5.0, 0.0, 1.0])
     given_up_at = None
@@ -143,9 +147,7 @@ def test_never_stops_far_away_when_the_map_ends_short_of_the_target() -> None:
 
 def test_gives_up_then_offers_the_target_again_after_retry_steps() -> None:
     obj = counter()
-    explored, obstacle = grids(obj, explored_rows=slice(0, 26))
-    obstacle[:, 25] = True
-    nav, _ = navigator(NavigableMap(explored, obstacle, (0.0, 0.0), RES, 0.0, 0.18))
+    nav, _ = navigator(walled_off(obj))
     localize(nav, obj)
     nav.goal.stalled_steps = 100  # patience spent
     assert nav.step(state((5.0, 1.0), obj, t=10)) is None and nav.goal is None
