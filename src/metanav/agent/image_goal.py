@@ -7,6 +7,8 @@ is the goal object. The ranked categories go to the backend as text context (``g
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from metanav.types import CameraIntrinsics, Detection, GoalType, Instruction, MapObject, Observation, Pose
@@ -26,9 +28,7 @@ def image_goal_categories(instruction: Instruction, perception: object, default_
         failures.append(f"image goal has shape {image.shape}, expected (H, W, 3): no detections")
         return []
     h, w = image.shape[:2]
-    intrinsics = instruction.image_intrinsics
-    if intrinsics is None or (intrinsics.width, intrinsics.height) != (w, h):
-        intrinsics = CameraIntrinsics.from_hfov(w, h, float(default_hfov_deg))
+    intrinsics = goal_intrinsics(instruction, default_hfov_deg)
     # the goal picture is pixels only (GOAT-Bench): no semantic channel, so ground-truth
     # perception cannot read it; an RGB detector can
     obs = Observation(
@@ -64,36 +64,86 @@ def image_goal_rank(detection: Detection, width: int, height: int) -> float:
     return off_centre - coverage - 0.1 * float(detection.confidence)
 
 
+def goal_intrinsics(instruction: Instruction, default_hfov_deg: float) -> CameraIntrinsics | None:
+    """The goal camera's intrinsics as the benchmark states them, else from the sensor's HFOV."""
+    if instruction.image is None:
+        return None
+    h, w = np.asarray(instruction.image).shape[:2]
+    k = instruction.image_intrinsics
+    if k is not None and (k.width, k.height) == (w, h):
+        return k
+    return CameraIntrinsics.from_hfov(w, h, float(default_hfov_deg))
+
+
 class GoalPictureRecognition:
-    """Recognising the goal picture among the agent's own observations (perception/image_goal.py).
+    """Recognising the goal picture among the agent's own observations.
+
+    Two kinds of evidence, strongest first:
+
+    * **where** (perception/goal_pose.py): the goal camera relocalised by PnP against the episode's
+      keyframes (mapping/keyframes.py; every step's views are offered, new places are kept, whatever
+      the subtask's goal type); the map object on the picture's central ray is the goal;
+    * **what** (perception/image_goal.py): the goal picture's colours and features against the map
+      objects' best views and this step's frames (score, threshold, ranking).
 
     ``start`` takes a subtask's instruction (a refused picture is recorded and the agent explores on);
-    ``update`` matches the goal picture against the map objects' best views and this step's frames and
-    returns the matched object's id once the score reaches the threshold; ``summary`` is what the
-    agent reports (AgentReport.image_goal).
+    ``update`` returns the matched object's id once either names one; ``summary`` is what the agent
+    reports (AgentReport.image_goal).
     """
 
-    def __init__(self, perception_config: object) -> None:
+    def __init__(self, perception_config: object, default_hfov_deg: float = 90.0) -> None:
+        from metanav.mapping.keyframes import KeyframeMemory
+        from metanav.perception.goal_pose import GoalPoseConfig, GoalPoseEstimator
         from metanav.perception.image_goal import ImageGoalMatcher, matcher_config
 
         self.enabled = bool(getattr(perception_config, "image_goal_matching", True))
         self.matcher = ImageGoalMatcher(matcher_config(perception_config)) if self.enabled else None
+        use_pose = self.enabled and bool(getattr(perception_config, "image_goal_pose", True))
+        pose_config = GoalPoseConfig(min_inliers=int(getattr(perception_config, "image_goal_pose_min_inliers", GoalPoseConfig.min_inliers)))
+        self.keyframes = KeyframeMemory() if use_pose else None
+        self.pose = GoalPoseEstimator(pose_config) if use_pose else None
+        self._default_hfov_deg = float(default_hfov_deg)
+        self.keyframe_ms = 0.0  # time the last step spent extracting keyframes (ms)
+        self._backfill = False  # the new goal picture still has to be matched against older keyframes
         self.summary: dict[str, object] | None = None
+
+    def reset_episode(self) -> None:
+        """A new house: the keyframes of the last one mean nothing here."""
+        if self.keyframes is not None:
+            self.keyframes.reset()
 
     def start(self, instruction: Instruction, failures: list[str]) -> None:
         self.summary = None
         if self.matcher is None or instruction.goal_type != GoalType.IMAGE:
             if self.matcher is not None:
                 self.matcher.set_goal(None)  # forget the last goal picture
+            if self.pose is not None:
+                self.pose.set_goal(None, None)
             return
         problem = self.matcher.set_goal(instruction.image)
         self.summary = {"score": 0.0, "object_id": None, "accepted": False}
         if problem is not None:
             failures.append(f"image goal refused: {problem}; exploring without matching")
             self.summary["problem"] = problem
+            if self.pose is not None:
+                self.pose.set_goal(None, None)
+            return
+        if self.pose is not None:
+            self.pose.set_goal(np.asarray(instruction.image), goal_intrinsics(instruction, self._default_hfov_deg))
+            self._backfill = True
+
+    def observe(self, frames: list[Observation]) -> list:
+        """Offer this step's views to the keyframe memory; the new keyframes (every goal type)."""
+        if self.keyframes is None:
+            return []
+        t0 = time.perf_counter()
+        new = [kf for kf in (self.keyframes.add(obs) for obs in frames) if kf is not None]
+        self.keyframe_ms = (time.perf_counter() - t0) * 1000.0
+        return new
 
     def update(self, objects: list[MapObject], frames: list[Observation]) -> int | None:
-        """The matched map object (None below the threshold or without a usable goal picture)."""
+        """The matched map object (None while neither evidence names one, or without a usable goal)."""
+        new_keyframes = self.observe(frames)
         if self.matcher is None or not self.matcher.has_goal or self.summary is None:
             return None
         self.matcher.update(objects, frames)
@@ -101,11 +151,33 @@ class GoalPictureRecognition:
         # report the verified match when there is one, else the best evidence of any kind
         best = self.matcher.verified if self.matcher.verified and self.matcher.verified.object_id is not None else self.matcher.best
         if best is not None and best.object_id is not None:
-            obj = next((o for o in objects if int(o.object_id) == best.object_id), None)
-            self.summary.update(
-                score=round(float(best.score), 4), object_id=int(best.object_id), inliers=int(best.inliers),
-                colour=round(float(best.colour), 4), source=best.source, accepted=accepted is not None,
-            )
-            if obj is not None:
-                self.summary.update(category=obj.category, centroid=[round(float(v), 3) for v in obj.centroid])
+            self._report(best.object_id, objects, score=round(float(best.score), 4), inliers=int(best.inliers),
+                         colour=round(float(best.colour), 4), source=best.source, accepted=accepted is not None)
+        on_ray = self._pose_update(objects, new_keyframes)
+        if on_ray is not None:
+            assert self.pose is not None and self.pose.best is not None
+            self._report(on_ray, objects, source="pose", inliers=int(self.pose.best.inliers), accepted=True)
+            return on_ray
         return None if accepted is None else int(accepted.object_id)  # type: ignore[arg-type]
+
+    def _pose_update(self, objects: list[MapObject], new_keyframes: list) -> int | None:
+        """Relocalise the goal camera with the new keyframes (all of them once per goal); the object on its ray."""
+        if self.pose is None or not self.pose.has_goal or self.keyframes is None:
+            return None
+        pose = self.pose.match(list(self.keyframes) if self._backfill else new_keyframes)
+        self._backfill = False
+        if pose is None:
+            return None
+        assert self.summary is not None
+        self.summary["pose"] = {
+            "inliers": int(pose.inliers), "keyframe_step": int(pose.keyframe_step),
+            "camera_position": [round(float(v), 3) for v in pose.position],
+        }
+        return self.pose.object_on_ray(objects)
+
+    def _report(self, object_id: int, objects: list[MapObject], **fields: object) -> None:
+        assert self.summary is not None
+        self.summary.update(object_id=int(object_id), **fields)
+        obj = next((o for o in objects if int(o.object_id) == object_id), None)
+        if obj is not None:
+            self.summary.update(category=obj.category, centroid=[round(float(v), 3) for v in obj.centroid])

@@ -117,10 +117,14 @@ class KnownTargetNavigator:
     def step(self, now: StepState) -> Action | None:
         """Check for the target when due; approach a localized one. None: nothing known, explore."""
         candidates = [o for o in now.objects if not self._resting(int(o.object_id), now.t)]
-        if self.goal is None and now.goal_match is not None and now.goal_match in {int(o.object_id) for o in candidates}:
-            # the goal picture matched a mapped object: localized, exactly as a text match would be
-            self.goal = GoalState(int(now.goal_match), now.t, f"the goal picture matches object {now.goal_match}")
-            self._log.decision("target", int(now.goal_match), f"target localized by matching the goal picture (object {now.goal_match})")
+        match = now.goal_match
+        if match is not None and match in {int(o.object_id) for o in candidates} and (
+            self.goal is None or self.goal.object_id != int(match)
+        ):
+            # the goal picture matched a mapped object: localized, exactly as a text match would be; a
+            # later, different match (the goal camera relocalised) replaces what was held
+            self.goal = GoalState(int(match), now.t, f"the goal picture matches object {match}")
+            self._log.decision("target", int(match), f"target localized by matching the goal picture (object {match})")
         if self.goal is None and candidates:
             signature = frozenset((int(o.object_id), str(o.category)) for o in candidates)
             interval = int(self.config.agent.target_check_interval) or int(self.config.planner.replan_interval)

@@ -79,7 +79,9 @@ class MetaNavAgent:
         self.planner = self.explorer.planner
         self._now: StepState | None = None
         self._goal_detections: list[str] = []
-        self.goal_picture = GoalPictureRecognition(getattr(config, "perception", None))
+        self.goal_picture = GoalPictureRecognition(
+            getattr(config, "perception", None), float(getattr(config.sensor, "hfov_deg", 90.0))
+        )
         self._reflections_at_reset = 0
 
     # ---------------------------------------------------------------------------------------------
@@ -92,6 +94,7 @@ class MetaNavAgent:
         new_episode = new_episode or self._instruction is None
         if new_episode:
             self.map.reset()
+            self.goal_picture.reset_episode()
             self.memory.clear()
             self._t = -1
             self.cycles.clear()
@@ -136,8 +139,10 @@ class MetaNavAgent:
         objects = list(self.map.objects())
         t0 = time.perf_counter()
         goal_match = self.goal_picture.update(objects, observations)
-        if self.goal_picture.summary is not None:
-            self.log.add_latency("image_goal_match", (time.perf_counter() - t0) * 1000.0)
+        if self.goal_picture.keyframes is not None:
+            self.log.add_latency("keyframes", self.goal_picture.keyframe_ms)
+        if self.goal_picture.summary is not None:  # matching proper (keyframe extraction excluded)
+            self.log.add_latency("image_goal_match", (time.perf_counter() - t0) * 1000.0 - self.goal_picture.keyframe_ms)
         now = StepState(
             t=self._t, k=self._k, instruction=self._instruction, position=position,
             frontiers=list(self.map.frontiers()), objects=objects,

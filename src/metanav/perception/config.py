@@ -35,3 +35,7 @@ class PerceptionConfig:
     image_goal_matching: bool = True
     image_goal_features: str = "sift"  # sift | orb
     image_goal_threshold: float = 0.4  # match score that names the goal (tuned on development seeds)
+    # relocalise the goal camera by PnP against the episode's keyframes and name the object on its
+    # central ray (perception/goal_pose.py); false = appearance matching only
+    image_goal_pose: bool = True
+    image_goal_pose_min_inliers: int = 12  # PnP inliers a goal-camera pose needs to be trusted
