@@ -75,10 +75,14 @@ class GoalPoseEstimator:
         self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
         self._goal: _GoalFeatures | None = None
         self.best: GoalPose | None = None
+        self._best_extrinsics: tuple[np.ndarray, np.ndarray] | None = None  # (rvec, tvec) of ``best``
+        self._pool_world = np.zeros((0, 3))  # ratio-test matches of every keyframe tried so far …
+        self._pool_image = np.zeros((0, 2))  # … (world point, goal-picture pixel), for the refinement
 
     def set_goal(self, image: np.ndarray | None, intrinsics: CameraIntrinsics | None) -> None:
         """Take a goal picture (already checked: H×W×3) and its camera; None forgets the goal."""
-        self._goal, self.best = None, None
+        self._goal, self.best, self._best_extrinsics = None, None, None
+        self._pool_world, self._pool_image = np.zeros((0, 3)), np.zeros((0, 2))
         if image is None or intrinsics is None:
             return
         grey = grey_uint8(image)
@@ -97,16 +101,21 @@ class GoalPoseEstimator:
         return self._goal is not None
 
     def match(self, keyframes: Iterable[Keyframe]) -> GoalPose | None:
-        """Try each keyframe; keep the best-supported trusted pose. Returns the best so far."""
+        """Try each keyframe; keep the best-supported trusted pose, refined with the matches of every
+        keyframe that agree with it (views of one place from several steps). The best so far."""
         if self._goal is None:
             return self.best
+        improved = False
         for kf in keyframes:
-            pose = self._pose_from(kf)
-            if pose is not None and (self.best is None or pose.inliers > self.best.inliers):
-                self.best = pose
+            found = self._pose_from(kf)
+            if found is not None and (self.best is None or found[0].inliers > self.best.inliers):
+                self.best, self._best_extrinsics = found
+                improved = True
+        if improved or (self.best is not None and len(self._pool_world) > self.best.inliers):
+            self._refine()
         return self.best
 
-    def _pose_from(self, kf: Keyframe) -> GoalPose | None:
+    def _pose_from(self, kf: Keyframe) -> tuple[GoalPose, tuple[np.ndarray, np.ndarray]] | None:
         goal, c = self._goal, self.config
         assert goal is not None
         if len(kf.descriptors) < 2:
@@ -117,18 +126,58 @@ class GoalPoseEstimator:
             return None
         image_pts = goal.keypoints[[m.queryIdx for m in good]]
         world_pts = kf.points[[m.trainIdx for m in good]].astype(np.float64)
+        self._pool(world_pts, image_pts)
         ok, rvec, tvec, inliers = cv2.solvePnPRansac(
             world_pts, image_pts, goal.camera, None, iterationsCount=int(c.ransac_iterations),
             reprojectionError=float(c.reprojection_px), confidence=0.99,
         )
         if not ok or inliers is None or len(inliers) < int(c.min_inliers):
             return None
+        pose = self._pose(rvec, tvec, len(inliers), int(kf.step))
+        return None if pose is None else (pose, (rvec, tvec))
+
+    def _pool(self, world_pts: np.ndarray, image_pts: np.ndarray, limit: int = 20000) -> None:
+        self._pool_world = np.concatenate([self._pool_world, world_pts])[-limit:]
+        self._pool_image = np.concatenate([self._pool_image, image_pts])[-limit:]
+
+    def _agreeing(self, rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
+        """Mask of pooled matches that reproject within tolerance under (rvec, tvec), in front of the camera."""
+        goal = self._goal
+        assert goal is not None
+        projected, _ = cv2.projectPoints(self._pool_world, rvec, tvec, goal.camera, None)
+        error = np.linalg.norm(projected.reshape(-1, 2) - self._pool_image, axis=1)
+        rotation, _ = cv2.Rodrigues(rvec)
+        depth = (self._pool_world @ rotation.T + tvec.reshape(1, 3))[:, 2]
+        return (error <= float(self.config.reprojection_px)) & (depth > 0)
+
+    def _refine(self) -> None:
+        """Least-squares pose on every pooled match that agrees with the best pose, while that adds support."""
+        assert self.best is not None and self._best_extrinsics is not None and self._goal is not None
+        rvec, tvec = (v.copy() for v in self._best_extrinsics)
+        support = self.best.inliers
+        for _ in range(3):
+            keep = self._agreeing(rvec, tvec)
+            if int(keep.sum()) <= support:
+                break
+            ok, r2, t2 = cv2.solvePnP(self._pool_world[keep], self._pool_image[keep], self._goal.camera, None,
+                                      rvec.copy(), tvec.copy(), useExtrinsicGuess=True, flags=cv2.SOLVEPNP_ITERATIVE)
+            if not ok:
+                break
+            support, rvec, tvec = int(keep.sum()), r2, t2
+        if support > self.best.inliers:
+            pose = self._pose(rvec, tvec, support, self.best.keyframe_step)
+            if pose is not None:
+                self.best, self._best_extrinsics = pose, (rvec, tvec)
+
+    def _pose(self, rvec: np.ndarray, tvec: np.ndarray, inliers: int, step: int) -> GoalPose | None:
+        goal = self._goal
+        assert goal is not None
         rotation, _ = cv2.Rodrigues(rvec)
         centre = (-rotation.T @ tvec.reshape(3)).astype(np.float64)
         ray = rotation.T @ np.linalg.solve(goal.camera, np.array([goal.camera[0, 2], goal.camera[1, 2], 1.0]))
         if not (np.all(np.isfinite(centre)) and np.all(np.isfinite(ray))):
             return None
-        return GoalPose(centre, ray / np.linalg.norm(ray), len(inliers), int(kf.step))
+        return GoalPose(centre, ray / np.linalg.norm(ray), int(inliers), int(step))
 
     def object_on_ray(self, objects: Sequence[MapObject]) -> int | None:
         """The map object the goal picture shows (see the module docstring), None without a pose."""
