@@ -10,7 +10,11 @@ Printed: the pair rate under the two acceptance rules of ``ImageGoalMatcher.acce
 above the other instance; B alone must stay below the floor) — the A-above and B-below rates at a
 range of thresholds (for tuning: development seeds only), and the time per crop match.
 
-Run: ``.venv/bin/python bench/bench_image_goal.py [--seeds 1000 1001 …] [--features sift]``.
+Then the goal-camera relocalisation (perception/goal_pose.py): keyframes from random navigable points
+stand in for an explored house, and for every image goal the rate at which a PnP pose is found and its
+central ray names the goal instance (``--skip-pairs`` prints only these).
+
+Run: ``.venv/bin/python bench/bench_image_goal.py [--seeds 1000 1001 …] [--features sift] [--points 120]``.
 Development seeds only (the seed-1000 family); never tune on report seeds.
 """
 
@@ -122,14 +126,75 @@ def report(pairs: list[Pair], cfg: ImageGoalConfig, label: str) -> None:
     print(f"  median score A {np.median(sa):.3f} B {np.median(sb):.3f}; median inliers A {np.median(na):.0f} B {np.median(nb):.0f}")
 
 
+def relocalisation(seeds: list[int], config, points: int, min_inliers: int) -> None:
+    """Goal-camera relocalisation (perception/goal_pose.py): keyframes from ``points`` random navigable
+    points × 3 views (agent height, tilt and HFOV, random headings) stand in for an explored house; per
+    image goal (each object's first), is a pose found, and does its central ray name the goal instance
+    among the house's boxes? Also the time per view offered to the keyframes and per goal matched."""
+    from metanav.geometry import quat_from_yaw
+    from metanav.mapping.keyframes import KeyframeMemory
+    from metanav.perception.goal_pose import GoalPoseConfig, GoalPoseEstimator
+    from metanav.types import CameraIntrinsics, MapObject, Observation, Pose
+
+    s = config.sensor
+    k = check_sensor(s)
+    goals_n = found = right = 0
+    t_kf = t_match = 0.0
+    n_kf = 0
+    for seed in seeds:
+        world = world_for_config(seed, config)
+        goals = _Goals(world, config)
+        rng = np.random.default_rng(seed)
+        memory = KeyframeMemory()
+        pts = world.navmap.navigable_points()
+        for i, p in enumerate(pts[rng.permutation(len(pts))[:points]]):
+            yaw0 = float(rng.uniform(0, 2 * np.pi))
+            for v in range(3):
+                yaw = yaw0 + v * 2 * np.pi / 3
+                t = camera_to_world(p, quat_from_yaw(yaw), float(s.height_m), float(s.tilt_deg))
+                rgb, depth, _ = world.renderer.render(t, k, float(s.max_depth_m))
+                t0 = time.perf_counter()
+                memory.add(Observation(rgb=rgb, depth=depth, intrinsics=k, camera_pose=t, agent_pose=Pose.from_yaw(p, yaw), step=i))
+                t_kf += time.perf_counter() - t0
+                n_kf += 1
+        boxes = [MapObject(o.instance_id, o.category, 0.9, np.asarray(o.position, float), np.asarray(o.aabb.lo, float),
+                           np.asarray(o.aabb.hi, float)) for o in world.house.objects]
+        for objs in goals.valid().values():
+            for obj in objs:
+                cams = goals.image_goals(obj)
+                if not cams:
+                    continue
+                cam = cams[0]
+                est = GoalPoseEstimator(GoalPoseConfig(min_inliers=min_inliers))
+                t0 = time.perf_counter()
+                est.set_goal(render_image_goal(world, cam)[0], CameraIntrinsics.from_hfov(cam.width, cam.height, cam.hfov_deg))
+                pose = est.match(memory)
+                t_match += time.perf_counter() - t0
+                goals_n += 1
+                if pose is not None:
+                    found += 1
+                    right += est.object_on_ray(boxes) == obj.instance_id
+        print(f"  seed {seed}: {len(memory)} keyframes")
+    print(f"goal-camera relocalisation, seeds {seeds}, {points} points x 3 views, min_inliers {min_inliers}: "
+          f"{goals_n} image goals, pose found {found} ({found / max(1, goals_n):.2f}), ray names the goal "
+          f"instance {right} ({right / max(1, goals_n):.2f} of goals, {right / max(1, found):.2f} of poses)")
+    print(f"  {1000 * t_kf / max(1, n_kf):.1f} ms per view offered to the keyframes, "
+          f"{1000 * t_match / max(1, goals_n):.0f} ms per goal matched against all keyframes")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=list(DEV_SEEDS))
     ap.add_argument("--features", default=ImageGoalConfig().features)
+    ap.add_argument("--points", type=int, default=120, help="navigable points whose views form the keyframes")
+    ap.add_argument("--min-inliers", type=int, default=12)
+    ap.add_argument("--skip-pairs", action="store_true", help="only the relocalisation figures")
     args = ap.parse_args()
     config = load_config("fast")
-    pairs = [p for seed in args.seeds for p in instance_pairs(seed, config)]
-    report(pairs, ImageGoalConfig(features=args.features), f"seeds {args.seeds}")
+    if not args.skip_pairs:
+        pairs = [p for seed in args.seeds for p in instance_pairs(seed, config)]
+        report(pairs, ImageGoalConfig(features=args.features), f"seeds {args.seeds}")
+    relocalisation(args.seeds, config, args.points, args.min_inliers)
 
 
 if __name__ == "__main__":
