@@ -207,3 +207,22 @@ def test_a_move_stopped_on_its_plan_leaves_a_bump_that_later_maps_avoid() -> Non
     monitor.remember(start, Action.move(plan[-1], path=plan))
     monitor.blocked_limit_reached(np.array([2.0, 0.0, 2.6]))
     assert len(monitor.bumps) == 1
+
+
+def test_a_target_seen_only_from_its_front_is_approached_from_the_front_not_behind_its_wall() -> None:
+    """A tv on a stand in front of a thin wall, the agent behind the wall: the nearest navigable cells are
+    behind it (the benchmark's view points are in front), so the approach goes round to a cell
+    within the stop radius that sees the tv, instead of stopping blind behind the wall."""
+    tv = MapObject(9, "tv", 1.0, np.array([5.0, 0.9, 5.1]), np.array([4.0, 0.5, 5.0]), np.array([6.0, 1.3, 5.2]), num_points=300)
+    explored = np.ones((SIZE, SIZE), dtype=bool)
+    obstacle = np.zeros((SIZE, SIZE), dtype=bool)
+    obstacle[[0, -1], :] = True
+    obstacle[:, [0, -1]] = True
+    obstacle[20:80, 54] = True  # the wall, x ∈ [2, 8], z ∈ [5.4, 5.5], 0.2 m behind the tv
+    obstacle[40:60, 45:52] = True  # the stand in front of it (and the tv itself, z ∈ [4.5, 5.2])
+    nav, _ = navigator(NavigableMap(explored, obstacle, (0.0, 0.0), RES, 0.0, 0.18))
+    localize(nav, tv)
+    plan = nav._approach_plan(np.array([5.0, 0.0, 7.0]), tv, 0.8)
+    assert plan is not None and plan.in_view, plan
+    assert plan.point[2] < 5.4, f"approach point {plan.point} is behind the wall"
+    assert distance_to_box(plan.point, tv) <= 0.8

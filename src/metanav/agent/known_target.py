@@ -73,6 +73,7 @@ class ApproachPlan:
     point: np.ndarray
     path: list[np.ndarray]
     through_unknown: bool = False
+    in_view: bool = False  # the point sees the object's box on the agent's 2D map (line_of_sight)
 
 
 class KnownTargetNavigator:
@@ -212,13 +213,15 @@ class KnownTargetNavigator:
     def _approach_plan(self, position: np.ndarray, obj: MapObject, stop_radius: float) -> ApproachPlan | None:
         """Where to walk to reach the object, re-planned every step as the map grows.
 
-        1. A reachable navigable cell within ``stop_radius`` of the object's box: among the cells at
-           most ``APPROACH_SLACK_M`` farther from the box than the nearest one (and within
-           ``APPROACH_GAP_M`` of it at worst), those that see it on the 2D map first, then the
-           shortest walk (+ a pull toward the object's middle, where a long object is seen whole).
+        1. A reachable navigable cell within ``stop_radius`` of the object's box that sees it on the 2D
+           map: among the cells at most ``APPROACH_SLACK_M`` farther from the box than the nearest one
+           (and within ``APPROACH_GAP_M`` of it at worst) first, else any within the radius (the
+           nearest cells may be behind a wall, a counter or the back of a tv, where the benchmark's
+           view points are not); then the shortest walk (+ a pull toward the object's middle).
         2. Else floor next to the box the map has not seen yet: walk there through unknown space
            (optimistic planning, as a robot would); the map fills in on the way.
-        3. Else the reachable cell nearest to the box (progress; the patience decides).
+        3. Else the nearest band's best cell without a view (a bowl in the middle of a table), else
+           the reachable cell nearest to the box (progress; the patience decides).
         """
         navmap = self._map.navmap
         cells, gaps = cells_near_box(navmap, obj, SEARCH_RADIUS_M)
@@ -228,11 +231,18 @@ class KnownTargetNavigator:
         if navigable.any():
             reach = np.asarray(navmap.reachable_from(position))[cells[:, 0], cells[:, 1]]
             navigable &= reach
+        blind: ApproachPlan | None = None  # the nearest band's best cell when none of it sees the object
         if navigable.any() and float(gaps[navigable].min()) <= stop_radius:
             limit = min(max(APPROACH_GAP_M, float(gaps[navigable].min()) + APPROACH_SLACK_M), stop_radius)
-            chosen = self._best_cell(position, obj, cells[navigable & (gaps <= limit)])
-            if chosen is not None:
-                return chosen
+            band = navigable & (gaps <= limit)
+            blind = self._best_cell(position, obj, cells[band])
+            if blind is not None and blind.in_view:
+                return blind
+            # the nearest cells are on the wrong side (behind a wall, a counter, the back of a tv):
+            # a reachable cell within the stop radius that sees it beats stopping blind
+            seeing = self._best_cell(position, obj, cells[navigable & (gaps <= stop_radius) & ~band], only_in_view=True)
+            if seeing is not None:
+                return seeing
         explored = np.asarray(navmap.explored)[cells[:, 0], cells[:, 1]]
         inflated = np.asarray(navmap.inflated)[cells[:, 0], cells[:, 1]]
         unseen = ~explored & ~inflated & (gaps <= stop_radius)
@@ -243,6 +253,8 @@ class KnownTargetNavigator:
                 path = navmap.plan_path(position, pts[i], allow_unknown=True)
                 if path_reaches(path, pts[i], 0.3):
                     return ApproachPlan(pts[i], [np.asarray(p, dtype=np.float64) for p in path], through_unknown=True)
+        if blind is not None:
+            return blind
         if navigable.any():
             nearest = self._cell_points(navmap, cells[navigable][:1], position)[0]
             path = navmap.plan_path(position, nearest)
@@ -250,9 +262,12 @@ class KnownTargetNavigator:
                 return ApproachPlan(nearest, [np.asarray(p, dtype=np.float64) for p in path])
         return None
 
-    def _best_cell(self, position: np.ndarray, obj: MapObject, cells: np.ndarray) -> ApproachPlan | None:
-        """Of candidate cells near the box: in view first, then walk + pull to the middle; with a path."""
+    def _best_cell(self, position: np.ndarray, obj: MapObject, cells: np.ndarray, only_in_view: bool = False) -> ApproachPlan | None:
+        """Of candidate cells near the box: in view first, then walk + pull to the middle; with a path.
+        ``only_in_view``: a cell that sees the object on the 2D map, or None."""
         navmap = self._map.navmap
+        if not len(cells):
+            return None
         if len(cells) > MAX_CANDIDATES:
             cells = cells[np.linspace(0, len(cells) - 1, MAX_CANDIDATES).astype(int)]
         pts = self._cell_points(navmap, cells, position)
@@ -264,10 +279,10 @@ class KnownTargetNavigator:
             return None
         order = [int(i) for i in np.argsort(cost) if finite[i]]
         in_view = [i for i in order[:LOS_CHECKS] if line_of_sight(navmap, pts[i], obj)]
-        for i in in_view + order[:LOS_CHECKS]:
+        for i in in_view + ([] if only_in_view else order[:LOS_CHECKS]):
             path = navmap.plan_path(position, pts[i])
             if path_reaches(path, pts[i], 0.3):
-                return ApproachPlan(pts[i], [np.asarray(p, dtype=np.float64) for p in path])
+                return ApproachPlan(pts[i], [np.asarray(p, dtype=np.float64) for p in path], in_view=i in in_view)
         return None
 
     @staticmethod
