@@ -79,6 +79,7 @@ class SubtaskRecord:
     image_match_category: str | None = None
     image_match_accepted: bool | None = None
     image_match_true_instance: bool | None = None
+    image_match_source: str | None = None  # what named it: "pose" (goal camera relocalised), "crop", "frame"
     # Why a failed navigation subtask failed (evaluation.failure_causes; None when it succeeded)
     failure_cause: str | None = None
     failure_detail: dict[str, Any] = field(default_factory=dict)

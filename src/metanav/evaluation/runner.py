@@ -234,6 +234,7 @@ def _score_image_match(record: SubtaskRecord, subtask: Subtask, match: dict[str,
     record.image_match_object = int(match["object_id"])
     record.image_match_category = match.get("category")
     record.image_match_accepted = bool(match.get("accepted", False))
+    record.image_match_source = str(match["source"]) if match.get("source") else None
     centroid = match.get("centroid")
     if centroid is not None and subtask.goals:
         goal = np.asarray(subtask.goals[0].position, dtype=np.float64)
