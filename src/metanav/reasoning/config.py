@@ -64,6 +64,13 @@ class ReasoningConfig:
     description_patience_steps: int = 20  # steps into a subtask before a description goal's best
     #   same-category instance is accepted without an agreeing cue, or despite a contradicting one
     #   (≈ 40 % of the paper's 50-step budget: the rest is left to walk there)
+    description_contradiction_patience_steps: int = 20  # steps into a subtask before the best instance
+    #   is accepted although its own cues contradict the description (colour or size off, more named
+    #   neighbours mapped elsewhere than beside it); >= description_patience_steps
+    description_color_tolerance: float = 6.0  # CIEDE2000 units the named colour may lie behind the
+    #   colour name nearest an instance's shaded mean colour and still "fit" (about one shade step)
+    description_size_margin: float = 1.1  # a size word ("small", "large") fits an instance whose box's
+    #   largest side differs from the median of the other mapped instances of its category by this factor
     reflection_avoid_weight: float = 0.6  # multiplier on frontiers inside an Avoid region
     reflection_try_bonus: float = 0.35  # added to frontiers named in Try (then clipped to 1)
     memory_avoid_weight: float = 0.6  # multiplier on frontiers B_st / S_lt record as tried without gain

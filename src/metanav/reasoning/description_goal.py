@@ -147,11 +147,17 @@ def _head_words(toks: list[str]) -> tuple[list[str], int]:
             continue
         if t in RELATION_WORDS and not (t == "and" and _color_conjunction(out, toks, i)):
             break  # with nothing before it ("near the sofa, the lamp"): the text names no head
-        if t in POSITION_WORDS and out:
-            break  # "mirror to the right of …" was caught by "to"; "mirror left of the door" here
+        if t in POSITION_WORDS and out and _ends_phrase(toks, i + 1):
+            break  # "mirror to the right of …" was caught by "to"; "mirror left of the door" here,
+            # while "the white side table" goes on: a noun follows the position word
         out.append(t)
         i += 1
     return out, i
+
+
+def _ends_phrase(toks: list[str], i: int) -> bool:
+    """Whether the noun phrase is over at token ``i``: the text ends, or a break or relation word follows."""
+    return i >= len(toks) or toks[i] in _BREAK or toks[i] in RELATION_WORDS
 
 
 def _color_conjunction(out: list[str], toks: list[str], i: int) -> bool:

@@ -60,6 +60,7 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.description_cues import color_excess, size_agrees
 from metanav.reasoning.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
@@ -300,30 +301,48 @@ class InstanceEvidence:
     """The cues of a description checked against one mapped instance (:meth:`OfflineBackend.description_evidence`).
 
     ``colour``: whether its mean colour fits the colours the description gives the head (None: none
-    given, or no colour known); ``near`` / ``elsewhere``: the named neighbours mapped within the radius
-    of it / mapped only farther away."""
+    given, or no colour known), from ``colour_excess`` — CIEDE2000 units the named colour lies behind
+    the best colour name of the instance (:func:`~metanav.reasoning.description_cues.color_excess`);
+    ``size``: whether its box is as the size word says against the other mapped instances of its
+    category (None: no size word, no other instance, or too close to tell); ``near`` / ``elsewhere``:
+    the named neighbours mapped within the radius of it / mapped only farther away."""
 
     colour: bool | None
     colour_words: str = ""
     near: list[str] = field(default_factory=list)
     elsewhere: list[str] = field(default_factory=list)
+    colour_excess: float | None = None
+    size: bool | None = None
+    size_word: str = ""
+
+    @property
+    def contradicted(self) -> bool:
+        """A cue of the instance's own appearance (colour, size) contradicts the description, or more
+        named neighbours are mapped only elsewhere than beside it."""
+        return self.colour is False or self.size is False or len(self.elsewhere) > len(self.near)
 
     @property
     def acceptable(self) -> bool:
-        """Stop here: something agrees, the colour does not contradict (it is the head's own, the
-        surest cue) and the neighbours do not contradict more than they agree (one of several
-        same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
+        """Stop here: something agrees, the colour and size do not contradict (they are the head's
+        own, the surest cues) and the neighbours do not contradict more than they agree (one of
+        several same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
         agrees = bool(self.colour) or bool(self.near)
-        return agrees and self.colour is not False and len(self.elsewhere) <= len(self.near)
+        return agrees and not self.contradicted
 
     @property
     def balance(self) -> float:
         """Agreeing minus contradicting cues, the colour counting ``COLOR_CUE_WEIGHT`` times."""
         colour = 0.0 if self.colour is None else (COLOR_CUE_WEIGHT if self.colour else -COLOR_CUE_WEIGHT)
-        return colour + len(self.near) - len(self.elsewhere)
+        size = 0.0 if self.size is None else (1.0 if self.size else -1.0)
+        return colour + size + len(self.near) - len(self.elsewhere)
 
     def notes(self) -> str:
-        parts = [] if self.colour is None else [f"colour {'fits' if self.colour else 'contradicts'} {self.colour_words}"]
+        parts = [] if self.colour is None else [
+            f"colour {'fits' if self.colour else 'contradicts'} {self.colour_words}"
+            + ("" if self.colour_excess is None else f" (+{self.colour_excess:.1f} dE)")
+        ]
+        if self.size is not None:
+            parts.append(f"size {'fits' if self.size else 'contradicts'} {self.size_word}")
         parts += [f"{n} nearby" for n in self.near] + [f"{n} mapped only elsewhere" for n in self.elsewhere]
         return "; ".join(parts) or "no cue mapped"
 
@@ -349,6 +368,15 @@ class OfflineBackend:
             raise ValueError(f"reasoning.description_neighbour_radius_m must be positive, got {config.description_neighbour_radius_m}")
         if config.description_patience_steps < 0:
             raise ValueError(f"reasoning.description_patience_steps must be >= 0, got {config.description_patience_steps}")
+        if config.description_contradiction_patience_steps < config.description_patience_steps:
+            raise ValueError(
+                "reasoning.description_contradiction_patience_steps must be >= description_patience_steps, got "
+                f"{config.description_contradiction_patience_steps} < {config.description_patience_steps}"
+            )
+        if config.description_color_tolerance < 0:
+            raise ValueError(f"reasoning.description_color_tolerance must be >= 0, got {config.description_color_tolerance}")
+        if config.description_size_margin < 1.0:
+            raise ValueError(f"reasoning.description_size_margin must be >= 1, got {config.description_size_margin}")
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
@@ -572,8 +600,16 @@ class OfflineBackend:
         description gives the head, and each named neighbour against the map — mapped within
         ``description_neighbour_radius_m`` of the instance's box agrees; mapped only elsewhere
         contradicts; not mapped at all says nothing (it may stand in unexplored space)."""
-        evidence = InstanceEvidence(color_agrees(obj, list(parsed.colors)), "/".join(parsed.colors))
+        excess = color_excess(obj, parsed.colors)
         heads = self.matching_categories(parsed.head, categories)
+        same = [o for o in objs if o.category in heads and o.object_id != obj.object_id]
+        evidence = InstanceEvidence(
+            None if excess is None else excess <= self.config.description_color_tolerance,
+            "/".join(parsed.colors),
+            colour_excess=excess,
+            size=size_agrees(obj, parsed.size, same, self.config.description_size_margin),
+            size_word=parsed.size,
+        )
         radius = self.config.description_neighbour_radius_m
         for noun in parsed.neighbour_nouns:
             cats = self.matching_categories(noun, categories) - heads
@@ -613,14 +649,20 @@ class OfflineBackend:
         for o, sim in zip(cands, sims):
             ev = self.description_evidence(parsed, o, objs, categories)
             dist = float(np.linalg.norm((o.centroid - request.agent_position)[[0, 2]]))
-            ranked.append(((ev.acceptable, ev.balance, float(sim), -dist, -int(o.object_id)), o, ev, float(sim)))
+            excess = -ev.colour_excess if ev.colour_excess is not None else 0.0
+            ranked.append(((ev.acceptable, ev.balance, excess, float(sim), -dist, -int(o.object_id)), o, ev, float(sim)))
         ranked.sort(key=lambda r: r[0], reverse=True)
         _, best, ev, sim = ranked[0]
         score = sim + DESCRIPTION_CUE_WEIGHT * ev.balance
         why = f"{object_text(best, objs)} ~ {goal} [{ev.notes()}]"
         if ev.acceptable:
             return best, score, why
-        if self._subtask_steps(request) >= self.config.description_patience_steps:
+        steps = self._subtask_steps(request)
+        if ev.contradicted:
+            if steps >= self.config.description_contradiction_patience_steps:
+                return best, score, why + " (accepted despite contradicting cues: patience spent)"
+            return None, score, why + " (its cues contradict the description; exploring on)"
+        if steps >= self.config.description_patience_steps:
             return best, score, why + " (accepted: patience spent)"
         return None, score, why + " (too little agreement to stop; exploring on)"
 
