@@ -37,6 +37,9 @@ pytestmark = pytest.mark.timeout(120)
         ("The black and white printer on the desk.", "printer", ("black", "white"), (), "", ["desk"], ""),
         ("Find the tall white floor lamp beside the sofa.", "floor lamp", ("white",), (), "tall", ["sofa"], ""),
         ("near the window", "", (), (), "", ["window"], ""),
+        ("The large white wooden side table near the tv stand in the living room.",
+         "side table", ("white",), ("wooden",), "large", ["tv stand"], "living room"),
+        ("The mirror left of the door.", "mirror", (), (), "", ["door"], ""),
     ],
 )
 def test_parser_splits_generated_style_descriptions(text, head, colors, materials, size, neighbours, room):
@@ -129,19 +132,33 @@ def test_the_instance_the_neighbours_describe_wins(backend, kit):
     assert tc.found and tc.object_id == 5
 
 
-def test_a_contradicted_instance_is_refused_until_patience_runs_out(backend, kit):
-    """The only stool mapped stands far from the mapped stove: keep exploring — until
-    ``description_patience_steps`` of the subtask have passed, then stop at the best there is."""
+def test_a_contradicted_instance_is_refused_until_its_patience_runs_out(backend, kit):
+    """The only stool mapped stands far from the mapped stove and fridge: keep exploring — past
+    ``description_patience_steps`` too (its cues contradict), until
+    ``description_contradiction_patience_steps``; then stop at the best there is."""
     objects = [kit.make_object(1, "stool", 0.0, 0.0, SILVER), kit.make_object(2, "sofa", 1.0, 0.0),
                kit.make_object(3, "stove", 10.0, 0.0), kit.make_object(4, "refrigerator", 11.0, 0.5)]
     patience = backend.config.description_patience_steps
+    final = backend.config.description_contradiction_patience_steps
+    assert final > patience  # the defaults give a contradicted instance longer than a merely unconfirmed one
     first = _check(backend, STOOL, objects, step=100, episode="patience", subtask=2)
     assert not first.found
-    assert not _check(backend, STOOL, objects, step=100 + patience - 1, episode="patience", subtask=2).found
-    late = _check(backend, STOOL, objects, step=100 + patience, episode="patience", subtask=2)
+    assert not _check(backend, STOOL, objects, step=100 + patience, episode="patience", subtask=2).found
+    assert not _check(backend, STOOL, objects, step=100 + final - 1, episode="patience", subtask=2).found
+    late = _check(backend, STOOL, objects, step=100 + final, episode="patience", subtask=2)
     assert late.found and late.object_id == 1
     # a new subtask starts its own count
-    assert not _check(backend, STOOL, objects, step=100 + patience, episode="patience", subtask=3).found
+    assert not _check(backend, STOOL, objects, step=100 + final, episode="patience", subtask=3).found
+
+
+def test_an_unconfirmed_instance_waits_for_the_shorter_patience(backend, kit):
+    """A stool with no cue either way (its colour fits nothing named, nothing named is mapped) is
+    taken after ``description_patience_steps``."""
+    objects = [kit.make_object(1, "stool", 0.0, 0.0), kit.make_object(2, "sofa", 1.0, 0.0)]
+    patience = backend.config.description_patience_steps
+    assert not _check(backend, STOOL, objects, step=10, episode="unconfirmed").found
+    late = _check(backend, STOOL, objects, step=10 + patience, episode="unconfirmed")
+    assert late.found and late.object_id == 1
 
 
 def test_a_colour_contradiction_is_refused(backend, kit):
@@ -152,6 +169,43 @@ def test_a_colour_contradiction_is_refused(backend, kit):
     shelf = kit.make_object(4, "shelf", 6.5, 0.8)
     tc = _check(backend, SHOWER, [red_shower, rug, grey_shower, shelf], episode="colour")
     assert tc.found and tc.object_id == 3
+
+
+def test_a_dark_blue_instance_does_not_pass_for_grey(backend, kit):
+    """Colours compared in CIELAB: a navy bed (dark, bluish) is no grey bed, a shaded grey one is."""
+    text = "The large grey fabric bed near the rug in the bedroom."
+    navy = kit.make_object(1, "bed", 0.0, 0.0, (45, 46, 75))
+    rug = kit.make_object(2, "rug", 0.8, 0.5)
+    assert not _check(backend, text, [navy, rug], episode="navy").found
+    grey = kit.make_object(3, "bed", 8.0, 0.0, (108, 108, 110))
+    rug2 = kit.make_object(4, "rug", 8.8, 0.5)
+    tc = _check(backend, text, [navy, rug, grey, rug2], episode="navy")
+    assert tc.found and tc.object_id == 3
+
+
+def test_a_size_word_picks_among_the_mapped_instances(backend, kit):
+    """"small" is against the other mapped radiators: of two white ones, the smaller is taken."""
+    text = "The small white metal radiator in the hallway."
+    large = kit.make_object(1, "radiator", 0.0, 0.0, (200, 200, 198))
+    large.bbox_max = large.bbox_min + np.array([1.1, 0.7, 0.12])
+    small = kit.make_object(2, "radiator", 6.0, 0.0, (200, 200, 198))
+    small.bbox_max = small.bbox_min + np.array([0.8, 0.5, 0.1])
+    tc = _check(backend, text, [large, small], episode="size")
+    assert tc.found and tc.object_id == 2
+    assert "size fits small" in tc.reason
+
+
+def test_a_colour_miss_where_the_place_fits_is_taken_after_patience(backend, kit):
+    """A black tv whose mapped mean is its blue screen, beside the named tv stand and nightstand: not
+    at once (the colour does not fit), but after ``description_patience_steps`` — the two neighbours
+    outweigh a mean colour that mixes the object's parts."""
+    text = "The black plastic tv on the white tv stand near the nightstand and the picture in the bedroom."
+    tv = kit.make_object(1, "tv", 0.0, 0.0, (54, 86, 132))
+    objects = [tv, kit.make_object(2, "tv stand", 0.0, 0.3, (230, 230, 228)), kit.make_object(3, "nightstand", 1.2, 0.0)]
+    patience = backend.config.description_patience_steps
+    assert not _check(backend, text, objects, step=0, episode="tv").found
+    late = _check(backend, text, objects, step=patience, episode="tv")
+    assert late.found and late.object_id == 1
 
 
 def test_a_synonym_head_finds_the_category(backend, kit):
@@ -167,6 +221,12 @@ def test_bad_description_settings_are_refused():
         OfflineBackend(ReasoningConfig(description_neighbour_radius_m=0.0))
     with pytest.raises(ValueError, match="description_patience_steps"):
         OfflineBackend(ReasoningConfig(description_patience_steps=-1))
+    with pytest.raises(ValueError, match="description_contradiction_patience_steps"):
+        OfflineBackend(ReasoningConfig(description_patience_steps=30, description_contradiction_patience_steps=20))
+    with pytest.raises(ValueError, match="description_color_tolerance"):
+        OfflineBackend(ReasoningConfig(description_color_tolerance=-1.0))
+    with pytest.raises(ValueError, match="description_size_margin"):
+        OfflineBackend(ReasoningConfig(description_size_margin=0.9))
 
 
 # ------------------------------------------------------------------------------- frontier scoring

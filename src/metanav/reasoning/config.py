@@ -62,9 +62,9 @@ class ReasoningConfig:
     #   agrees when mapped within this floor gap of the instance's box (the embedded generator names
     #   objects whose centres lie within 2.5 m; GOAT's annotators what is in the same view)
     description_patience_steps: int = 20  # steps into a subtask before a description goal's best
-    #   same-category instance is accepted without an agreeing cue, or despite a contradicting one
-    #   (≈ 40 % of the paper's 50-step budget: the rest is left to walk there)
-    description_contradiction_patience_steps: int = 20  # steps into a subtask before the best instance
+    #   same-category instance is accepted without an agreeing cue (or with a colour miss outweighed
+    #   by named neighbours beside it) (≈ 40 % of the paper's 50-step budget: the rest is left to walk there)
+    description_contradiction_patience_steps: int = 35  # steps into a subtask before the best instance
     #   is accepted although its own cues contradict the description (colour or size off, more named
     #   neighbours mapped elsewhere than beside it); >= description_patience_steps
     description_color_tolerance: float = 6.0  # CIEDE2000 units the named colour may lie behind the

@@ -223,6 +223,9 @@ NEIGHBOUR_CUE_SHARE = 0.4  # exploration: a named neighbour's pull, as a share o
 ROOM_CUE_SHARE = 0.3  # ... the named room's pull through the objects that suggest it
 COLOR_CUE_WEIGHT = 1.5  # ranking same-category instances: the head's colour outweighs one neighbour
 DESCRIPTION_CUE_WEIGHT = 0.1  # reported score of a description instance: embedding sim + this × (agreeing − contradicting cues)
+COLOR_OUTVOTED_BY = 2  # named neighbours beside an instance that outweigh its colour's contradiction after
+#   description_patience_steps: a mean colour mixes an object's parts (a black tv's blue screen, a
+#   grey pot's green plant), so a colour miss where the place fits is doubt, not proof
 COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour words nearest the object's RGB
 
 
@@ -317,9 +320,12 @@ class InstanceEvidence:
 
     @property
     def contradicted(self) -> bool:
-        """A cue of the instance's own appearance (colour, size) contradicts the description, or more
-        named neighbours are mapped only elsewhere than beside it."""
-        return self.colour is False or self.size is False or len(self.elsewhere) > len(self.near)
+        """A cue of the instance's own appearance contradicts the description — its size, or its colour
+        unless ``COLOR_OUTVOTED_BY`` named neighbours stand beside it — or more named neighbours are
+        mapped only elsewhere than beside it. A contradicted instance waits for
+        ``description_contradiction_patience_steps``."""
+        colour_off = self.colour is False and len(self.near) < COLOR_OUTVOTED_BY
+        return colour_off or self.size is False or len(self.elsewhere) > len(self.near)
 
     @property
     def acceptable(self) -> bool:
@@ -327,7 +333,7 @@ class InstanceEvidence:
         own, the surest cues) and the neighbours do not contradict more than they agree (one of
         several same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
         agrees = bool(self.colour) or bool(self.near)
-        return agrees and not self.contradicted
+        return agrees and self.colour is not False and not self.contradicted
 
     @property
     def balance(self) -> float:
