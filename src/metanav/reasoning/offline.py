@@ -18,8 +18,9 @@
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
   embeddings; for image goals also colour and neighbours). Description goals are parsed first
   (:mod:`metanav.reasoning.description_goal`): only instances of the head's category are candidates,
-  accepted when the map's cues (mean colour, named neighbours nearby) agree and do not contradict,
-  or after ``description_patience_steps`` of the subtask; their frontiers are scored from the head,
+  accepted when the map's cues (CIELAB colour, size against the other instances, named neighbours
+  nearby) agree and do not contradict, or after ``description_patience_steps`` of the subtask
+  (``description_contradiction_patience_steps`` when they contradict); their frontiers are scored from the head,
   the named neighbours and the room.
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
 * **EQA answers** — :mod:`metanav.reasoning.offline_answer` (from the map and the views it is given).
