@@ -359,8 +359,10 @@ def test_description_colour_is_the_objects_own(backend, kit):
     assert not backend.check_target(TargetCheckRequest(ins, [blue_cup, counter, bottle])).found
     assert backend.check_target(TargetCheckRequest(ins, [blue_cup, counter, bottle, red_cup])).object_id == 4
     navy = Instruction(GoalType.DESCRIPTION, "The navy sofa near the tv.")
-    sofa = kit.make_object(5, "sofa", 5.0, 5.0, (40, 70, 200))  # the map calls it blue
+    sofa = kit.make_object(5, "sofa", 5.0, 5.0, (26, 34, 84))  # navy in shade
     assert backend.check_target(TargetCheckRequest(navy, [sofa, kit.make_object(6, "tv", 5.5, 5.5)])).object_id == 5
+    bright = kit.make_object(7, "sofa", 5.0, 5.0, (40, 70, 200))  # a bright blue is no navy (CIELAB)
+    assert not backend.check_target(TargetCheckRequest(navy, [bright, kit.make_object(6, "tv", 5.5, 5.5)])).found
 
 
 def test_simulator_goat_descriptions_pick_the_described_instance(backend):

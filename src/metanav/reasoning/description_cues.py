@@ -22,9 +22,10 @@ from skimage.color import deltaE_ciede2000, rgb2lab
 
 from metanav.types import MapObject
 
-# Reference colours of the colour words (sRGB, 0-255), as household objects are painted.
+# Reference colours of the colour words (sRGB, 0-255), as household objects are painted; the
+# offline backend's image-goal colour rule reads the same table.
 COLOR_RGB: dict[str, tuple[int, int, int]] = {
-    "black": (20, 20, 20), "white": (235, 235, 235), "grey": (128, 128, 128),
+    "black": (20, 20, 20), "white": (235, 235, 235), "grey": (128, 128, 128), "gray": (128, 128, 128),
     "red": (200, 30, 30), "orange": (230, 130, 30), "yellow": (230, 210, 40), "green": (40, 150, 50),
     "blue": (40, 70, 200), "purple": (130, 50, 160), "pink": (230, 140, 170), "brown": (120, 75, 40),
     "beige": (210, 190, 150), "teal": (0, 128, 128), "cream": (240, 230, 200), "silver": (190, 190, 190),
@@ -39,7 +40,7 @@ SHADING_RANGE = (0.45, 1.25)  # brightness factors a rendered or photographed su
 SMALLER_WORDS = frozenset(("small", "little", "tiny", "short", "low", "mini", "narrow"))
 LARGER_WORDS = frozenset(("large", "big", "tall", "huge", "long", "wide", "high", "giant"))
 
-_REF_NAMES = tuple(COLOR_RGB)
+_REF_NAMES = tuple(n for n in COLOR_RGB if n not in COLOR_ALIASES)  # "gray" is "grey"
 _REF_RGB = np.array([COLOR_RGB[n] for n in _REF_NAMES], dtype=np.float64)
 
 

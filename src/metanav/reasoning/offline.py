@@ -61,7 +61,7 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.description_cues import color_excess, size_agrees
+from metanav.reasoning.description_cues import COLOR_RGB, color_excess, size_agrees
 from metanav.reasoning.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
@@ -207,15 +207,6 @@ def _mentions(text: str, phrase: str) -> int:
 COLOR_PHRASES = ("dark brown", "light blue", "dark blue", "light green", "dark green", "light grey", "dark grey")
 
 
-COLOR_RGB: dict[str, tuple[int, int, int]] = {
-    "black": (20, 20, 20), "white": (235, 235, 235), "grey": (128, 128, 128), "gray": (128, 128, 128),
-    "red": (200, 30, 30), "orange": (230, 130, 30), "yellow": (230, 210, 40), "green": (40, 150, 50),
-    "blue": (40, 70, 200), "purple": (130, 50, 160), "pink": (230, 140, 170), "brown": (120, 75, 40),
-    "beige": (210, 190, 150), "teal": (0, 128, 128), "cream": (240, 230, 200), "silver": (190, 190, 190),
-    "navy": (30, 40, 110), "olive": (110, 110, 40), "gold": (200, 170, 50), "dark brown": (80, 50, 30),
-    "light blue": (150, 190, 230), "dark blue": (20, 30, 120), "light green": (140, 210, 140),
-    "dark green": (20, 80, 30), "light grey": (190, 190, 190), "dark grey": (70, 70, 70),
-}
 COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives the object
 COLOR_MISMATCH_PENALTY = 0.3  # ... disagrees: colour is the main cue that tells GOAT's instances apart
 
