@@ -208,6 +208,18 @@ def test_a_colour_miss_where_the_place_fits_is_taken_after_patience(backend, kit
     assert late.found and late.object_id == 1
 
 
+def test_a_named_neighbour_of_another_colour_is_not_the_one_named(backend, kit):
+    """"on the navy kitchen counter": of two green bottles, the one beside a navy counter wins over a
+    nearer one beside a white counter (that counter is not the one named)."""
+    text = "The green glass bottle on the navy kitchen counter near the stove in the kitchen."
+    wrong = kit.make_object(1, "bottle", 0.0, 0.0, (40, 150, 50))
+    white = kit.make_object(2, "kitchen counter", 0.0, 0.4, (230, 230, 228))
+    right = kit.make_object(3, "bottle", 8.0, 0.0, (40, 150, 50))
+    navy = kit.make_object(4, "kitchen counter", 8.0, 0.4, (30, 40, 110))
+    tc = _check(backend, text, [wrong, white, right, navy], episode="navy counter")
+    assert tc.found and tc.object_id == 3
+
+
 def test_a_synonym_head_finds_the_category(backend, kit):
     """The head is matched to map categories through the embeddings when not written in them."""
     couch = kit.make_object(1, "sofa", 0.0, 0.0, (40, 70, 200))

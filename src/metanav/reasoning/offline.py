@@ -597,7 +597,9 @@ class OfflineBackend:
         Cues are what the agent has: the instance's mapped mean colour against the colours the
         description gives the head, and each named neighbour against the map — mapped within
         ``description_neighbour_radius_m`` of the instance's box agrees; mapped only elsewhere
-        contradicts; not mapped at all says nothing (it may stand in unexplored space)."""
+        contradicts; not mapped at all says nothing (it may stand in unexplored space). A neighbour
+        given a colour counts only through mapped objects of that colour; size is judged against the
+        other mapped instances of the head's category."""
         excess = color_excess(obj, parsed.colors)
         heads = self.matching_categories(parsed.head, categories)
         same = [o for o in objs if o.category in heads and o.object_id != obj.object_id]
@@ -609,12 +611,17 @@ class OfflineBackend:
             size_word=parsed.size,
         )
         radius = self.config.description_neighbour_radius_m
-        for noun in parsed.neighbour_nouns:
-            cats = self.matching_categories(noun, categories) - heads
-            if not cats:
+        tolerance = self.config.description_color_tolerance
+        for named in parsed.neighbours:
+            cats = self.matching_categories(named.noun, categories) - heads
+            if not cats or named.noun in evidence.near or named.noun in evidence.elsewhere:
                 continue
             mapped = [o for o in objs if o.category in cats and o.object_id != obj.object_id]
-            (evidence.near if any(_box_gap_m(obj, o) <= radius for o in mapped) else evidence.elsewhere).append(noun)
+            # "on the navy kitchen counter": a counter of another colour beside it is not the one named
+            mapped = [o for o in mapped if (e := color_excess(o, named.colors)) is None or e <= tolerance]
+            if not mapped:
+                continue  # none of that colour mapped yet: it may stand in unexplored space
+            (evidence.near if any(_box_gap_m(obj, o) <= radius for o in mapped) else evidence.elsewhere).append(named.noun)
         return evidence
 
     def _subtask_steps(self, request: TargetCheckRequest) -> int:
