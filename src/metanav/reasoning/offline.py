@@ -18,8 +18,9 @@
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
   embeddings; for image goals also colour and neighbours). Description goals are parsed first
   (:mod:`metanav.reasoning.description_goal`): only instances of the head's category are candidates,
-  accepted when the map's cues (mean colour, named neighbours nearby) agree and do not contradict,
-  or after ``description_patience_steps`` of the subtask; their frontiers are scored from the head,
+  accepted when the map's cues (CIELAB colour, size against the other instances, named neighbours
+  nearby) agree and do not contradict, or after ``description_patience_steps`` of the subtask
+  (``description_contradiction_patience_steps`` when they contradict); their frontiers are scored from the head,
   the named neighbours and the room.
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
 * **EQA answers** — :mod:`metanav.reasoning.offline_answer` (from the map and the views it is given).
@@ -60,6 +61,7 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.description_cues import COLOR_RGB, color_excess, size_agrees
 from metanav.reasoning.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
@@ -205,15 +207,6 @@ def _mentions(text: str, phrase: str) -> int:
 COLOR_PHRASES = ("dark brown", "light blue", "dark blue", "light green", "dark green", "light grey", "dark grey")
 
 
-COLOR_RGB: dict[str, tuple[int, int, int]] = {
-    "black": (20, 20, 20), "white": (235, 235, 235), "grey": (128, 128, 128), "gray": (128, 128, 128),
-    "red": (200, 30, 30), "orange": (230, 130, 30), "yellow": (230, 210, 40), "green": (40, 150, 50),
-    "blue": (40, 70, 200), "purple": (130, 50, 160), "pink": (230, 140, 170), "brown": (120, 75, 40),
-    "beige": (210, 190, 150), "teal": (0, 128, 128), "cream": (240, 230, 200), "silver": (190, 190, 190),
-    "navy": (30, 40, 110), "olive": (110, 110, 40), "gold": (200, 170, 50), "dark brown": (80, 50, 30),
-    "light blue": (150, 190, 230), "dark blue": (20, 30, 120), "light green": (140, 210, 140),
-    "dark green": (20, 80, 30), "light grey": (190, 190, 190), "dark grey": (70, 70, 70),
-}
 COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives the object
 COLOR_MISMATCH_PENALTY = 0.3  # ... disagrees: colour is the main cue that tells GOAT's instances apart
 
@@ -222,6 +215,9 @@ NEIGHBOUR_CUE_SHARE = 0.4  # exploration: a named neighbour's pull, as a share o
 ROOM_CUE_SHARE = 0.3  # ... the named room's pull through the objects that suggest it
 COLOR_CUE_WEIGHT = 1.5  # ranking same-category instances: the head's colour outweighs one neighbour
 DESCRIPTION_CUE_WEIGHT = 0.1  # reported score of a description instance: embedding sim + this × (agreeing − contradicting cues)
+COLOR_OUTVOTED_BY = 2  # named neighbours beside an instance that outweigh its colour's contradiction after
+#   description_patience_steps: a mean colour mixes an object's parts (a black tv's blue screen, a
+#   grey pot's green plant), so a colour miss where the place fits is doubt, not proof
 COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour words nearest the object's RGB
 
 
@@ -300,30 +296,51 @@ class InstanceEvidence:
     """The cues of a description checked against one mapped instance (:meth:`OfflineBackend.description_evidence`).
 
     ``colour``: whether its mean colour fits the colours the description gives the head (None: none
-    given, or no colour known); ``near`` / ``elsewhere``: the named neighbours mapped within the radius
-    of it / mapped only farther away."""
+    given, or no colour known), from ``colour_excess`` — CIEDE2000 units the named colour lies behind
+    the best colour name of the instance (:func:`~metanav.reasoning.description_cues.color_excess`);
+    ``size``: whether its box is as the size word says against the other mapped instances of its
+    category (None: no size word, no other instance, or too close to tell); ``near`` / ``elsewhere``:
+    the named neighbours mapped within the radius of it / mapped only farther away."""
 
     colour: bool | None
     colour_words: str = ""
     near: list[str] = field(default_factory=list)
     elsewhere: list[str] = field(default_factory=list)
+    colour_excess: float | None = None
+    size: bool | None = None
+    size_word: str = ""
+
+    @property
+    def contradicted(self) -> bool:
+        """A cue of the instance's own appearance contradicts the description — its size, or its colour
+        unless ``COLOR_OUTVOTED_BY`` named neighbours stand beside it — or more named neighbours are
+        mapped only elsewhere than beside it. A contradicted instance waits for
+        ``description_contradiction_patience_steps``."""
+        colour_off = self.colour is False and len(self.near) < COLOR_OUTVOTED_BY
+        return colour_off or self.size is False or len(self.elsewhere) > len(self.near)
 
     @property
     def acceptable(self) -> bool:
-        """Stop here: something agrees, the colour does not contradict (it is the head's own, the
-        surest cue) and the neighbours do not contradict more than they agree (one of several
-        same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
+        """Stop here: something agrees, the colour and size do not contradict (they are the head's
+        own, the surest cues) and the neighbours do not contradict more than they agree (one of
+        several same-category neighbours can be mapped elsewhere while the right one is still unseen)."""
         agrees = bool(self.colour) or bool(self.near)
-        return agrees and self.colour is not False and len(self.elsewhere) <= len(self.near)
+        return agrees and self.colour is not False and not self.contradicted
 
     @property
     def balance(self) -> float:
         """Agreeing minus contradicting cues, the colour counting ``COLOR_CUE_WEIGHT`` times."""
         colour = 0.0 if self.colour is None else (COLOR_CUE_WEIGHT if self.colour else -COLOR_CUE_WEIGHT)
-        return colour + len(self.near) - len(self.elsewhere)
+        size = 0.0 if self.size is None else (1.0 if self.size else -1.0)
+        return colour + size + len(self.near) - len(self.elsewhere)
 
     def notes(self) -> str:
-        parts = [] if self.colour is None else [f"colour {'fits' if self.colour else 'contradicts'} {self.colour_words}"]
+        parts = [] if self.colour is None else [
+            f"colour {'fits' if self.colour else 'contradicts'} {self.colour_words}"
+            + ("" if self.colour_excess is None else f" (+{self.colour_excess:.1f} dE)")
+        ]
+        if self.size is not None:
+            parts.append(f"size {'fits' if self.size else 'contradicts'} {self.size_word}")
         parts += [f"{n} nearby" for n in self.near] + [f"{n} mapped only elsewhere" for n in self.elsewhere]
         return "; ".join(parts) or "no cue mapped"
 
@@ -349,6 +366,15 @@ class OfflineBackend:
             raise ValueError(f"reasoning.description_neighbour_radius_m must be positive, got {config.description_neighbour_radius_m}")
         if config.description_patience_steps < 0:
             raise ValueError(f"reasoning.description_patience_steps must be >= 0, got {config.description_patience_steps}")
+        if config.description_contradiction_patience_steps < config.description_patience_steps:
+            raise ValueError(
+                "reasoning.description_contradiction_patience_steps must be >= description_patience_steps, got "
+                f"{config.description_contradiction_patience_steps} < {config.description_patience_steps}"
+            )
+        if config.description_color_tolerance < 0:
+            raise ValueError(f"reasoning.description_color_tolerance must be >= 0, got {config.description_color_tolerance}")
+        if config.description_size_margin < 1.0:
+            raise ValueError(f"reasoning.description_size_margin must be >= 1, got {config.description_size_margin}")
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
@@ -571,16 +597,31 @@ class OfflineBackend:
         Cues are what the agent has: the instance's mapped mean colour against the colours the
         description gives the head, and each named neighbour against the map — mapped within
         ``description_neighbour_radius_m`` of the instance's box agrees; mapped only elsewhere
-        contradicts; not mapped at all says nothing (it may stand in unexplored space)."""
-        evidence = InstanceEvidence(color_agrees(obj, list(parsed.colors)), "/".join(parsed.colors))
+        contradicts; not mapped at all says nothing (it may stand in unexplored space). A neighbour
+        given a colour counts only through mapped objects of that colour; size is judged against the
+        other mapped instances of the head's category."""
+        excess = color_excess(obj, parsed.colors)
         heads = self.matching_categories(parsed.head, categories)
+        same = [o for o in objs if o.category in heads and o.object_id != obj.object_id]
+        evidence = InstanceEvidence(
+            None if excess is None else excess <= self.config.description_color_tolerance,
+            "/".join(parsed.colors),
+            colour_excess=excess,
+            size=size_agrees(obj, parsed.size, same, self.config.description_size_margin),
+            size_word=parsed.size,
+        )
         radius = self.config.description_neighbour_radius_m
-        for noun in parsed.neighbour_nouns:
-            cats = self.matching_categories(noun, categories) - heads
-            if not cats:
+        tolerance = self.config.description_color_tolerance
+        for named in parsed.neighbours:
+            cats = self.matching_categories(named.noun, categories) - heads
+            if not cats or named.noun in evidence.near or named.noun in evidence.elsewhere:
                 continue
             mapped = [o for o in objs if o.category in cats and o.object_id != obj.object_id]
-            (evidence.near if any(_box_gap_m(obj, o) <= radius for o in mapped) else evidence.elsewhere).append(noun)
+            # "on the navy kitchen counter": a counter of another colour beside it is not the one named
+            mapped = [o for o in mapped if (e := color_excess(o, named.colors)) is None or e <= tolerance]
+            if not mapped:
+                continue  # none of that colour mapped yet: it may stand in unexplored space
+            (evidence.near if any(_box_gap_m(obj, o) <= radius for o in mapped) else evidence.elsewhere).append(named.noun)
         return evidence
 
     def _subtask_steps(self, request: TargetCheckRequest) -> int:
@@ -613,14 +654,20 @@ class OfflineBackend:
         for o, sim in zip(cands, sims):
             ev = self.description_evidence(parsed, o, objs, categories)
             dist = float(np.linalg.norm((o.centroid - request.agent_position)[[0, 2]]))
-            ranked.append(((ev.acceptable, ev.balance, float(sim), -dist, -int(o.object_id)), o, ev, float(sim)))
+            excess = -ev.colour_excess if ev.colour_excess is not None else 0.0
+            ranked.append(((ev.acceptable, ev.balance, excess, float(sim), -dist, -int(o.object_id)), o, ev, float(sim)))
         ranked.sort(key=lambda r: r[0], reverse=True)
         _, best, ev, sim = ranked[0]
         score = sim + DESCRIPTION_CUE_WEIGHT * ev.balance
         why = f"{object_text(best, objs)} ~ {goal} [{ev.notes()}]"
         if ev.acceptable:
             return best, score, why
-        if self._subtask_steps(request) >= self.config.description_patience_steps:
+        steps = self._subtask_steps(request)
+        if ev.contradicted:
+            if steps >= self.config.description_contradiction_patience_steps:
+                return best, score, why + " (accepted despite contradicting cues: patience spent)"
+            return None, score, why + " (its cues contradict the description; exploring on)"
+        if steps >= self.config.description_patience_steps:
             return best, score, why + " (accepted: patience spent)"
         return None, score, why + " (too little agreement to stop; exploring on)"
 
