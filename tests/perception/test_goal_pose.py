@@ -89,7 +89,7 @@ def test_a_picture_of_somewhere_else_gives_no_pose(house) -> None:
     """Keyframes of one place, the goal picture of another room, or of noise: nothing is trusted."""
     config, world, cases = house
     rng = np.random.default_rng(1)
-    (_, cam_a), (obj_b, cam_b) = cases[0], next(
+    (_, cam_a), (_, cam_b) = cases[0], next(
         (o, c) for o, c in cases[1:] if np.linalg.norm(np.asarray(c.position) - np.asarray(cases[0][1].position)) > 6.0
     )
     memory = _keyframes_around(world, config, cam_a, rng)
