@@ -115,3 +115,42 @@ def test_the_ray_names_the_small_object_it_aims_at_not_the_table_under_it() -> N
     assert est.object_on_ray([behind]) is None  # behind the camera
     assert _ray_hits_box(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([1.0, -1, -1]), np.array([2.0, 1, 1]), 5.0)
     assert not _ray_hits_box(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.array([6.0, -1, -1]), np.array([7.0, 1, 1]), 5.0)
+
+
+def test_the_recognition_names_the_object_on_the_ray_first_and_records_the_pose(house) -> None:
+    """GoalPictureRecognition end to end: keyframes are taken during an earlier (object) subtask, the
+    image goal arrives later and is relocalised against them at once; the summary says so."""
+    from metanav.agent.image_goal import GoalPictureRecognition
+    from metanav.perception.config import PerceptionConfig
+    from metanav.types import GoalType, Instruction
+
+    config, world, cases = house
+    rng = np.random.default_rng(0)
+    objects = _map_objects(world)
+    named, wrong = 0, 0
+    for obj, cam in cases[:6]:
+        recognition = GoalPictureRecognition(PerceptionConfig(), 120.0)
+        recognition.start(Instruction(GoalType.OBJECT, "find a chair", category="chair"), [])
+        for obs in _observations_around(world, config, cam, rng):
+            assert recognition.update(objects, [obs]) is None  # no image goal yet: keyframes only
+        goal = render_image_goal(world, cam)[0]
+        k = CameraIntrinsics.from_hfov(cam.width, cam.height, cam.hfov_deg)
+        failures: list[str] = []
+        recognition.start(Instruction(GoalType.IMAGE, "Find the object shown in the image.", image=goal, image_intrinsics=k), failures)
+        assert failures == []
+        got = recognition.update(objects, [])
+        summary = recognition.summary or {}
+        if got is not None and summary.get("source") == "pose":
+            named += got == obj.instance_id
+            wrong += got != obj.instance_id
+            assert summary["pose"]["inliers"] >= 12 and summary["accepted"] is True
+    # 2 of 6 named (none wrong) when written; without keyframes from the earlier subtask it is 0
+    assert named >= 1, "the relocalised ray named none of 6 image goals"
+    assert wrong <= named, f"the ray named {wrong} wrong objects against {named} right ones"
+
+
+def _observations_around(world, config, cam, rng) -> list:
+    pts = world.navmap.navigable_points()
+    near = pts[np.linalg.norm(pts[:, [0, 2]] - np.asarray(cam.position)[[0, 2]], axis=1) < 1.5]
+    return [_obs(world, config, p, float(rng.uniform(-np.pi, np.pi)) + dyaw, step=i)
+            for i, p in enumerate(near[rng.permutation(len(near))[:6]]) for dyaw in (-1.0, 0.0, 1.0)]
