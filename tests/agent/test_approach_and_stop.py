@@ -226,3 +226,20 @@ def test_a_target_seen_only_from_its_front_is_approached_from_the_front_not_behi
     assert plan is not None and plan.in_view, plan
     assert plan.point[2] < 5.4, f"approach point {plan.point} is behind the wall"
     assert distance_to_box(plan.point, tv) <= 0.8
+
+
+def test_a_later_different_goal_picture_match_replaces_the_held_target() -> None:
+    """Held: the counter (from an earlier check); the goal picture now names another object (the goal
+    camera was relocalised): Phase 1 goes for the new one; the same match again changes nothing."""
+    obj = counter()
+    other = MapObject(8, "stool", 1.0, np.array([2.0, 0.3, 2.0]), np.array([1.8, 0.0, 1.8]), np.array([2.2, 0.6, 2.2]))
+    nav, _ = navigator(NavigableMap(*grids(obj), (0.0, 0.0), RES, 0.0, 0.18))
+    localize(nav, obj)
+    from dataclasses import replace
+
+    now = replace(state((5.0, 1.0), obj), objects=[obj, other], goal_match=8)
+    nav.step(now)
+    assert nav.goal is not None and nav.goal.object_id == 8
+    since = nav.goal.since_step
+    nav.step(replace(now, t=now.t + 1, k=now.k + 1))
+    assert nav.goal is not None and nav.goal.object_id == 8 and nav.goal.since_step == since
