@@ -44,14 +44,20 @@ def orb_detector(config: KeyframeConfig) -> cv2.ORB:
     return cv2.ORB_create(nfeatures=int(config.features), fastThreshold=int(config.fast_threshold))
 
 
+def rgb_uint8(image: np.ndarray) -> np.ndarray:
+    """An image as contiguous uint8 for OpenCV: uint8 as is, numbers in [0, 1] scaled by 255, others
+    clipped to [0, 255] (NaN reads 0). Shared by keyframes and the goal-picture matcher."""
+    img = np.asarray(image)
+    if img.dtype == np.uint8:
+        return np.ascontiguousarray(img)
+    img = img.astype(np.float64)
+    img = np.clip(img * 255.0 if np.nanmax(img) <= 1.0 else img, 0, 255)
+    return np.nan_to_num(img).astype(np.uint8)
+
+
 def grey_uint8(rgb: np.ndarray) -> np.ndarray:
     """An RGB image (uint8, or floats in [0, 1] / [0, 255]) as one uint8 grey channel."""
-    img = np.asarray(rgb)
-    if img.dtype != np.uint8:
-        img = img.astype(np.float64)
-        img = np.clip(img * 255.0 if np.nanmax(img) <= 1.0 else img, 0, 255)
-        img = np.nan_to_num(img).astype(np.uint8)
-    return cv2.cvtColor(np.ascontiguousarray(img), cv2.COLOR_RGB2GRAY)
+    return cv2.cvtColor(rgb_uint8(rgb), cv2.COLOR_RGB2GRAY)
 
 
 @dataclass(frozen=True)

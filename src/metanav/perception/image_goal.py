@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from metanav.mapping.keyframes import rgb_uint8
 from metanav.types import MapObject, Observation
 
 FEATURES = ("sift", "orb")
@@ -140,15 +141,6 @@ def check_goal_picture(image: object, config: ImageGoalConfig) -> str | None:
     return None
 
 
-def _as_uint8(image: np.ndarray) -> np.ndarray:
-    if image.dtype == np.uint8:
-        return np.ascontiguousarray(image)
-    img = image.astype(np.float64)
-    if img.max() <= 1.0:
-        img = img * 255.0
-    return np.clip(img, 0, 255).astype(np.uint8)
-
-
 def _central_box(h: int, w: int, fraction: float) -> tuple[int, int, int, int]:
     fy, fx = 0.5 * (1.0 - fraction) * h, 0.5 * (1.0 - fraction) * w
     return int(fx), int(fy), int(w - fx), int(h - fy)
@@ -194,7 +186,7 @@ class ImageGoalMatcher:
         problem = check_goal_picture(image, self.config)
         if problem is not None:
             return problem
-        rgb = _as_uint8(np.asarray(image))
+        rgb = rgb_uint8(np.asarray(image))
         rgb, _ = self._work_size(rgb)
         h, w = rgb.shape[:2]
         self._goal_shape = (h, w)
@@ -271,7 +263,7 @@ class ImageGoalMatcher:
         return Evidence(self._score(inliers, colour), inliers, colour, "crop")
 
     def _crop_features_uncached(self, crop: np.ndarray) -> _Features:
-        rgb, _ = self._work_size(_as_uint8(crop), int(self.config.min_crop_side_px))
+        rgb, _ = self._work_size(rgb_uint8(crop), int(self.config.min_crop_side_px))
         h, w = rgb.shape[:2]
         x0, y0, x1, y1 = _central_box(h, w, 0.6)
         return self._features(rgb, None, rgb[y0:y1, x0:x1])
@@ -281,7 +273,7 @@ class ImageGoalMatcher:
         centre is lifted to 3D with the view's depth and named by the map object holding it."""
         if self._goal is None:
             return None, Evidence(0.0, 0, 0.0, "frame")
-        rgb, scale = self._work_size(_as_uint8(obs.rgb))
+        rgb, scale = self._work_size(rgb_uint8(obs.rgb))
         feats = self._features(rgb, None, rgb[:1, :1])
         src, dst = self._good_matches(feats)
         if len(src) < 8:
@@ -309,7 +301,7 @@ class ImageGoalMatcher:
         if not (0 <= u < w and 0 <= v < h) or self._goal is None:
             return None, 0.0
         r = max(4, min(h, w) // 10)
-        patch = _as_uint8(obs.rgb)[max(0, v - r):v + r, max(0, u - r):u + r]
+        patch = rgb_uint8(obs.rgb)[max(0, v - r):v + r, max(0, u - r):u + r]
         colour = colour_similarity(self._goal.colour_hist, colour_histogram(patch))
         window = obs.depth[max(0, v - 2):v + 3, max(0, u - 2):u + 3]
         valid = window[window > 0]
