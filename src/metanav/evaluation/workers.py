@@ -98,6 +98,9 @@ def pin_worker(threads: int | None = None) -> int:
     numba = sys.modules.get("numba")
     if numba is not None:
         numba.set_num_threads(min(threads, int(numba.config.NUMBA_NUM_THREADS)))
+    cv2 = sys.modules.get("cv2")
+    if cv2 is not None:  # OpenCV's own pool (SIFT, ORB, RANSAC) ignores the variables above
+        cv2.setNumThreads(threads)
     return threads
 
 

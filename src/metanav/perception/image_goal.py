@@ -174,6 +174,8 @@ class ImageGoalMatcher:
         self._goal: _Features | None = None
         self._goal_shape: tuple[int, int] = (0, 0)
         self._crop_cache: dict[tuple[int, int], _Features] = {}
+        # a crop's match against the current goal picture (deterministic: RANSAC seeds itself per call)
+        self._crop_evidence: dict[tuple[int, int], Evidence] = {}
         self.best: ImageGoalMatch | None = None  # best evidence of any kind (for the record)
         self.verified: ImageGoalMatch | None = None  # best evidence with enough RANSAC inliers
         self._mapped: set[int] | None = None  # ids mapped at the last update (None: not updated yet)
@@ -183,6 +185,7 @@ class ImageGoalMatcher:
         """Take a new goal picture; returns None, or the problem with it (then nothing will match)."""
         self._goal, self.best, self.verified, self._mapped = None, None, None, None
         self._crop_cache.clear()
+        self._crop_evidence.clear()
         problem = check_goal_picture(image, self.config)
         if problem is not None:
             return problem
@@ -345,7 +348,7 @@ class ImageGoalMatcher:
         crops.sort(key=lambda x: -x[0])  # colour first: features only for the closest few
         for rank, (colour, oid, key, view) in enumerate(crops):
             if rank < int(c.max_feature_candidates):
-                ev = self.match_crop(view, key)
+                ev = self._crop_evidence.get(key) or self._crop_evidence.setdefault(key, self.match_crop(view, key))
             else:  # far in colour: the colour term alone (features could add at most 1 − w_colour)
                 ev = Evidence(self._score(0, colour), 0, colour, "crop")
             self._keep(best, oid, ev)
