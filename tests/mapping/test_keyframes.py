@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from metanav.geometry import camera_to_world, quat_from_yaw
-from metanav.mapping.keyframes import KeyframeConfig, KeyframeMemory, Viewpoints, camera_viewpoint
+from metanav.mapping.keyframes import KeyframeConfig, KeyframeMemory
 from metanav.types import CameraIntrinsics, Observation, Pose
 
 
@@ -64,16 +64,3 @@ def test_a_dropped_keyframe_frees_its_place() -> None:
         memory.add(_view([2.0 * i, 0, 0], 0.0, seed=i))
     assert memory.add(_view([2.0, 0, 0], 0.0, seed=1)) is None  # still stored
     assert memory.add(_view([0.0, 0, 0], 0.0, seed=0)) is not None  # dropped: new again
-
-
-def test_viewpoints_need_both_place_and_direction_to_repeat() -> None:
-    seen = Viewpoints(min_distance_m=0.5, min_angle_deg=30.0)
-    forward = np.array([0.0, 0.0, 1.0])
-    seen.add(np.zeros(3), forward)
-    assert not seen.is_new(np.array([0.4, 0.0, 0.0]), forward)
-    assert seen.is_new(np.array([0.6, 0.0, 0.0]), forward)  # too far
-    turned = np.array([np.sin(np.radians(35.0)), 0.0, np.cos(np.radians(35.0))])
-    assert seen.is_new(np.zeros(3), turned)  # turned too much
-    assert camera_viewpoint(np.full((4, 4), np.nan)) is None
-    seen.clear()
-    assert seen.is_new(np.zeros(3), forward)

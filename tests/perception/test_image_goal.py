@@ -183,3 +183,23 @@ def test_the_ranking_counts_only_objects_mapped_now_and_every_crop_is_a_rival() 
     assert 7 not in {oid for oid, _ in matcher.ranking()}
     accepted = matcher.accepted()
     assert accepted is None or accepted.object_id != 7
+
+
+def test_an_unchanged_crop_is_matched_once_per_goal_picture(monkeypatch) -> None:
+    """Its evidence is reused while crop and goal stay the same (the result is deterministic); a new
+    best view or a new goal picture is matched again."""
+    picture = _textured(128, 128, 3)
+    matcher = ImageGoalMatcher()
+    calls: list[int] = []
+    real = ImageGoalMatcher.match_crop
+    monkeypatch.setattr(ImageGoalMatcher, "match_crop", lambda self, crop, key=None: calls.append(1) or real(self, crop, key))
+    crop = MapObject(7, "sofa", 0.9, np.zeros(3), -np.ones(3), np.ones(3), best_view=picture)
+    assert matcher.set_goal(picture) is None
+    first = [matcher.update([crop]).score for _ in range(3)]
+    assert len(calls) == 1 and first[0] == first[1] == first[2]
+    crop.best_view = _textured(128, 128, 5)  # a better view replaced it
+    matcher.update([crop])
+    assert len(calls) == 2
+    matcher.set_goal(_textured(128, 128, 6))
+    matcher.update([crop])
+    assert len(calls) == 3

@@ -11,7 +11,6 @@ import time
 
 import numpy as np
 
-from metanav.mapping.keyframes import camera_viewpoint
 from metanav.types import CameraIntrinsics, Detection, GoalType, Instruction, MapObject, Observation, Pose
 
 
@@ -93,7 +92,7 @@ class GoalPictureRecognition:
     """
 
     def __init__(self, perception_config: object, default_hfov_deg: float = 90.0) -> None:
-        from metanav.mapping.keyframes import KeyframeConfig, KeyframeMemory, Viewpoints
+        from metanav.mapping.keyframes import KeyframeMemory
         from metanav.perception.goal_pose import GoalPoseConfig, GoalPoseEstimator
         from metanav.perception.image_goal import ImageGoalMatcher, matcher_config
 
@@ -104,10 +103,6 @@ class GoalPictureRecognition:
         self.keyframes = KeyframeMemory() if use_pose else None
         self.pose = GoalPoseEstimator(pose_config) if use_pose else None
         self._default_hfov_deg = float(default_hfov_deg)
-        # the views already matched whole against this goal picture (None: every view is matched)
-        new_views_only = self.enabled and bool(getattr(perception_config, "image_goal_new_views_only", True))
-        spacing = KeyframeConfig()
-        self._matched_views = Viewpoints(spacing.min_distance_m, spacing.min_angle_deg) if new_views_only else None
         self.keyframe_ms = 0.0  # time the last step spent extracting keyframes (ms)
         self._backfill = False  # the new goal picture still has to be matched against older keyframes
         self.summary: dict[str, object] | None = None
@@ -119,8 +114,6 @@ class GoalPictureRecognition:
 
     def start(self, instruction: Instruction, failures: list[str]) -> None:
         self.summary = None
-        if self._matched_views is not None:
-            self._matched_views.clear()
         if self.matcher is None or instruction.goal_type != GoalType.IMAGE:
             if self.matcher is not None:
                 self.matcher.set_goal(None)  # forget the last goal picture
@@ -153,7 +146,7 @@ class GoalPictureRecognition:
         new_keyframes = self.observe(frames)
         if self.matcher is None or not self.matcher.has_goal or self.summary is None:
             return None
-        self.matcher.update(objects, self._frames_to_match(frames))
+        self.matcher.update(objects, frames)
         accepted = self.matcher.accepted()
         # report the verified match when there is one, else the best evidence of any kind
         best = self.matcher.verified if self.matcher.verified and self.matcher.verified.object_id is not None else self.matcher.best
@@ -166,22 +159,6 @@ class GoalPictureRecognition:
             self._report(on_ray, objects, source="pose", inliers=int(self.pose.best.inliers), accepted=True)
             return on_ray
         return None if accepted is None else int(accepted.object_id)  # type: ignore[arg-type]
-
-    def _frames_to_match(self, frames: list[Observation]) -> list[Observation]:
-        """The views worth matching whole against the goal picture: all of them, or (the default)
-        those taken from a place and direction not matched yet for this goal. A view from within
-        0.5 m and 30° of one already matched shows the same things; matching it again costs ~12 ms
-        (SIFT on 320²) and rarely scores higher."""
-        if self._matched_views is None:
-            return frames
-        fresh = []
-        for obs in frames:
-            viewpoint = camera_viewpoint(obs.camera_pose)
-            if viewpoint is None or not self._matched_views.is_new(*viewpoint):
-                continue
-            self._matched_views.add(*viewpoint)
-            fresh.append(obs)
-        return fresh
 
     def _pose_update(self, objects: list[MapObject], new_keyframes: list) -> int | None:
         """Relocalise the goal camera with the new keyframes (all of them once per goal); the object on its ray."""

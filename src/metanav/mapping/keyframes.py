@@ -71,45 +71,6 @@ class Keyframe:
     points: np.ndarray  # (N, 3) float32 world points of the keypoints, metres
 
 
-def camera_viewpoint(camera_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """(camera centre, unit viewing direction) of a ``T_world_cam`` pose in metres, None for a pose
-    that is not a finite 4×4 matrix."""
-    pose = np.asarray(camera_pose, dtype=np.float64)
-    if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
-        return None
-    return pose[:3, 3].copy(), pose[:3, 2] / max(1e-9, float(np.linalg.norm(pose[:3, 2])))
-
-
-class Viewpoints:
-    """Cameras already used, to tell a new view from a near-repeat of one: a view is new when no
-    stored camera is within ``min_distance_m`` *and* ``min_angle_deg`` of it. Keyframes use it to keep
-    one view per place; the goal-picture matcher to match each place's view once per goal."""
-
-    def __init__(self, min_distance_m: float, min_angle_deg: float) -> None:
-        self.min_distance_m = float(min_distance_m)
-        self._cos_min = float(np.cos(np.radians(float(min_angle_deg))))
-        self._cameras: list[tuple[np.ndarray, np.ndarray]] = []
-
-    def clear(self) -> None:
-        self._cameras.clear()
-
-    def __len__(self) -> int:
-        return len(self._cameras)
-
-    def is_new(self, position: np.ndarray, forward: np.ndarray) -> bool:
-        for seen_position, seen_forward in reversed(self._cameras):  # recent ones are the likeliest neighbours
-            if (float(np.linalg.norm(seen_position - position)) <= self.min_distance_m
-                    and float(seen_forward @ forward) >= self._cos_min):
-                return False
-        return True
-
-    def add(self, position: np.ndarray, forward: np.ndarray) -> None:
-        self._cameras.append((position, forward))
-
-    def drop_oldest(self) -> None:
-        self._cameras.pop(0)
-
-
 class KeyframeMemory:
     """The episode's keyframes (see the module docstring)."""
 
@@ -117,12 +78,10 @@ class KeyframeMemory:
         self.config = config if config is not None else KeyframeConfig()
         self._detector = orb_detector(self.config)
         self._frames: list[Keyframe] = []
-        self._viewpoints = Viewpoints(self.config.min_distance_m, self.config.min_angle_deg)
 
     def reset(self) -> None:
         """A new episode (a new house): forget every keyframe."""
         self._frames.clear()
-        self._viewpoints.clear()
 
     def __len__(self) -> int:
         return len(self._frames)
@@ -130,23 +89,28 @@ class KeyframeMemory:
     def __iter__(self) -> Iterator[Keyframe]:
         return iter(list(self._frames))
 
+    def _is_new(self, position: np.ndarray, forward: np.ndarray) -> bool:
+        c = self.config
+        cos_min = float(np.cos(np.radians(c.min_angle_deg)))
+        for kf in reversed(self._frames):  # recent ones are the likeliest neighbours
+            if float(np.linalg.norm(kf.position - position)) <= c.min_distance_m and float(kf.forward @ forward) >= cos_min:
+                return False
+        return True
+
     def add(self, obs: Observation) -> Keyframe | None:
         """Keep this view when it shows something new; returns the keyframe, or None."""
-        viewpoint = camera_viewpoint(obs.camera_pose)
-        if viewpoint is None:
-            return None
-        position, forward = viewpoint
-        if not self._viewpoints.is_new(position, forward):
-            return None
         pose = np.asarray(obs.camera_pose, dtype=np.float64)
+        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+            return None
+        position, forward = pose[:3, 3].copy(), pose[:3, 2] / max(1e-9, float(np.linalg.norm(pose[:3, 2])))
+        if not self._is_new(position, forward):
+            return None
         kf = self._extract(obs, pose, position, forward)
         if kf is None:
             return None
         self._frames.append(kf)
-        self._viewpoints.add(kf.position, kf.forward)
         if len(self._frames) > int(self.config.max_keyframes):
             self._frames.pop(0)
-            self._viewpoints.drop_oldest()
         return kf
 
     def _extract(self, obs: Observation, pose: np.ndarray, position: np.ndarray, forward: np.ndarray) -> Keyframe | None:

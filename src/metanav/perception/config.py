@@ -39,6 +39,3 @@ class PerceptionConfig:
     # central ray (perception/goal_pose.py); false = appearance matching only
     image_goal_pose: bool = True
     image_goal_pose_min_inliers: int = 12  # PnP inliers a goal-camera pose needs to be trusted
-    # match a whole view against the goal picture only when no view matched for this goal was taken
-    # within 0.5 m and 30° of it (a near-repeat adds no new evidence); false = every view of every step
-    image_goal_new_views_only: bool = True
