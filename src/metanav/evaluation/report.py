@@ -49,7 +49,7 @@ def ms(value: float | None) -> str:
 
 def _headline_table(s: dict[str, Any]) -> list[str]:
     h = s["headline"]
-    level = int(round(100 * s.get("ci_level", 0.95)))
+    level = round(100 * s.get("ci_level", 0.95))
     lines = [f"| metric | value [{level}% CI] | episodes | subtasks |", "|---|---|---|---|"]
     for key, label, scale in (
         ("success_rate", "SR (%)", 100.0),
@@ -96,17 +96,17 @@ def _version_warning(s: dict[str, Any]) -> list[str]:
     made = s.get("episodes_code_version")
     if len(versions) <= 1 and made and versions and made != versions[0]:
         return [
-            f"> **Warning:** the episodes were made by code version `{made}` but ran on `{versions[0]}`: "
+            (f"> **Warning:** the episodes were made by code version `{made}` but ran on `{versions[0]}`: "
             "the code changed in between (an embedded house may no longer match its goals). "
-            "Re-run into a fresh folder for a clean result.",
+            "Re-run into a fresh folder for a clean result."),
             "",
         ]
     if len(versions) <= 1:
         return [f"Code version `{versions[0]}`.", ""] if versions else []
     return [
-        f"> **Warning:** these episodes ran on {len(versions)} different code versions "
+        (f"> **Warning:** these episodes ran on {len(versions)} different code versions "
         f"({', '.join(versions)}): the code changed during the run, so the numbers mix versions. "
-        "Re-run into a fresh folder for a clean result.",
+        "Re-run into a fresh folder for a clean result."),
         "",
     ]
 
@@ -134,11 +134,11 @@ def subtask_table(records: Sequence[SubtaskRecord], is_eqa: bool) -> list[str]:
     """One row per subtask (EQA: per question, with the answer and the judge's mark)."""
     cause = "failure cause"
     if is_eqa:
-        lines = ["| episode | question | answer | reference answer | judge mark (1–5) | LLM-Match | steps | calls | "
-                 f"{cause} |", "|---|---|---|---|---|---|---|---|---|"]
+        lines = [("| episode | question | answer | reference answer | judge mark (1–5) | LLM-Match | steps | calls | "
+                 f"{cause} |"), "|---|---|---|---|---|---|---|---|---|"]
     else:
-        lines = ["| episode | subtask | goal type | instruction | success | SPL | distance to goal (m) | steps | "
-                 f"calls | reflections | {cause} |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        lines = [("| episode | subtask | goal type | instruction | success | SPL | distance to goal (m) | steps | "
+                 f"calls | reflections | {cause} |"), "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(records, key=lambda r: (r.episode_index, r.subtask_index)):
         calls = sum(v for k, v in r.calls.items() if k != "judge")
         why = getattr(r, "failure_cause", None)
@@ -174,21 +174,21 @@ def _wandering_table(s: dict[str, Any], records: Sequence[SubtaskRecord] | None,
         return [
             "| revisit rate | oscillations / question |", "|---|---|",
             f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} |", "",
-            "Revisit rate: share of steps that return within the revisit radius of a position held several "
-            "steps earlier; oscillation: a reversal of the move direction.",
+            ("Revisit rate: share of steps that return within the revisit radius of a position held several "
+            "steps earlier; oscillation: a reversal of the move direction."),
         ]
     return [
-        "| revisit rate | oscillations / subtask | path redundancy, successful subtasks | "
-        "path redundancy, failed subtasks |",
+        ("| revisit rate | oscillations / subtask | path redundancy, successful subtasks | "
+        "path redundancy, failed subtasks |"),
         "|---|---|---|---|",
-        f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} | {num(w['path_redundancy_successful'])} "
-        f"| {num(_failed_redundancy(records))} |",
+        (f"| {pct(w['revisit_rate'])}% | {num(w['oscillations_per_subtask'])} | {num(w['path_redundancy_successful'])} "
+        f"| {num(_failed_redundancy(records))} |"),
         "",
-        "Revisit rate: share of steps that return within the revisit radius of a position held several "
+        ("Revisit rate: share of steps that return within the revisit radius of a position held several "
         "steps earlier; oscillation: a reversal of the move direction; path redundancy: path length / "
         "shortest path from the subtask's start to the goal (1 is optimal). On successes above 1 means a "
         "detour; on failures it only says how far the agent walked, and below 1 means it stopped before "
-        "covering the distance to the goal, not that it did better than optimal.",
+        "covering the distance to the goal, not that it did better than optimal."),
     ]
 
 
@@ -205,10 +205,10 @@ def render_report(
         f"# {s['benchmark'].upper()} — {s['agent']}",
         "",
         *([f"> **{s['fallback_warning']}**", ""] if s.get("fallback_warning") else []),
-        f"{counted} · preset `{s['preset']}` · reasoning "
+        (f"{counted} · preset `{s['preset']}` · reasoning "
         f"`{s['reasoning']}` · perception `{s['perception']}` · success radius "
         f"{s['settings']['success_radius_m']} m · ≤ {s['settings']['max_steps']} steps per subtask · "
-        f"data: {s['settings']['data']} · seed {s['settings']['seed']}",
+        f"data: {s['settings']['data']} · seed {s['settings']['seed']}"),
         "",
         conventions_line(s),
         "",
@@ -217,8 +217,8 @@ def render_report(
         "",
         *_headline_table(s),
         "",
-        "Confidence intervals: percentile bootstrap over whole episodes "
-        "(the subtasks of a GOAT episode are resampled together).",
+        ("Confidence intervals: percentile bootstrap over whole episodes "
+        "(the subtasks of a GOAT episode are resampled together)."),
         "",
     ]
     if s["per_goal_type"] and s["benchmark"] != "eqa":
@@ -230,8 +230,8 @@ def render_report(
         "",
         *_calls_table(s),
         "",
-        f"Model answers repaired: {s['repaired_answers']}, fell back to a default: {s['fallback_answers']}; "
-        f"recorded failures: {s['failures']}.",
+        (f"Model answers repaired: {s['repaired_answers']}, fell back to a default: {s['fallback_answers']}; "
+        f"recorded failures: {s['failures']}."),
         "",
         "## Latency (median per call)",
         "",
@@ -243,11 +243,11 @@ def render_report(
         "",
         "## Time",
         "",
-        f"{num(t['wall_s_per_episode'])} s per episode, {num(t['wall_ms_per_step'], 1)} ms per step "
+        (f"{num(t['wall_s_per_episode'])} s per episode, {num(t['wall_ms_per_step'], 1)} ms per step "
         f"({num(t['wall_ms_per_step_excluding_model'], 1)} ms without model calls), "
         f"{num(t['steps_per_subtask'], 1)} steps per {'question' if is_eqa else 'subtask'}, "
         f"{pct(t['stopped_fraction'])}% of "
-        f"{'questions answered before the step budget' if is_eqa else 'subtasks ended by the agent itself'}.",
+        f"{'questions answered before the step budget' if is_eqa else 'subtasks ended by the agent itself'}."),
         "",
     ]
     if records:
