@@ -36,15 +36,16 @@ def test_thread_environment_sets_then_restores(monkeypatch):
 
 def test_pin_worker_caps_loaded_pools_in_a_fresh_process():
     code = (
-        "import numpy, threadpoolctl\n"
+        "import cv2, numpy, threadpoolctl\n"
+        "import metanav.sim.render as render\n"
         "from metanav.evaluation.workers import pin_worker\n"
         "n = pin_worker(1)\n"
         "pools = threadpoolctl.threadpool_info()\n"
-        "print(n, max(p['num_threads'] for p in pools))\n"
+        "print(n, max(p['num_threads'] for p in pools), cv2.getNumThreads(), render._cast_threads)\n"
     )
     env = {k: v for k, v in os.environ.items() if k not in workers.THREAD_VARIABLES}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120, check=True)
-    assert out.stdout.split() == ["1", "1"]
+    assert out.stdout.split() == ["1", "1", "1", "1"]  # BLAS/OpenMP, OpenCV, Open3D's ray caster
 
 
 def _worker_view() -> tuple[str | None, int]:

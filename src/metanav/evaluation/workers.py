@@ -91,7 +91,6 @@ def pin_worker(threads: int | None = None) -> int:
         os.environ[name] = str(threads)  # for libraries imported from now on
     from threadpoolctl import threadpool_limits
 
-    threadpool_limits(limits=threads)  # OpenMP / BLAS pools already loaded (numpy, scipy)
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(threads)
@@ -101,6 +100,11 @@ def pin_worker(threads: int | None = None) -> int:
     cv2 = sys.modules.get("cv2")
     if cv2 is not None:  # OpenCV's own pool (SIFT, ORB, RANSAC) ignores the variables above
         cv2.setNumThreads(threads)
+    render = sys.modules.get("metanav.sim.render")
+    if render is not None:  # the embedded simulator's Open3D ray caster (its own pool, too)
+        render.set_ray_cast_threads(threads)
+    # last: numba.set_num_threads may load its OpenMP layer (libgomp) just above
+    threadpool_limits(limits=threads)  # OpenMP / BLAS pools loaded by now (numpy, scipy, numba)
     return threads
 
 

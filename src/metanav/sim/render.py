@@ -40,6 +40,17 @@ SHADINGS = ("textured", "flat")
 # only matters for small views; for 3-7 views of 160²-1280² stacking measured no faster (within the
 # ±15 % noise of the loaded 2-core machine; fresh multi-MB buffers per call), so those go one by one
 MAX_RAYS_PER_CAST = 1 << 16
+# Threads Open3D's ray caster may use per call (0 = every core). A worker pool sets each worker's
+# share (evaluation/workers.py, pin_worker): Open3D's pool ignores the OpenMP/BLAS variables.
+_cast_threads = 0
+
+
+def set_ray_cast_threads(threads: int) -> None:
+    """Cap the threads of every later ray cast in this process (0 = every core)."""
+    global _cast_threads
+    _cast_threads = max(0, int(threads))
+
+
 _LIGHT = np.array([0.35, 0.85, 0.4]) / np.linalg.norm([0.35, 0.85, 0.4])  # a fixed "sun" for shape cues
 
 
@@ -98,7 +109,7 @@ class Renderer:
         self._overhead: tuple[o3d.t.geometry.RaycastingScene, np.ndarray] | None = None
 
     def cast(self, rays: np.ndarray) -> dict[str, np.ndarray]:
-        out = self.scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays, dtype=np.float32)))
+        out = self.scene.cast_rays(o3d.core.Tensor(np.ascontiguousarray(rays, dtype=np.float32)), nthreads=_cast_threads)
         return {k: out[k].numpy() for k in ("t_hit", "primitive_ids", "primitive_normals")}
 
     def render(
