@@ -14,6 +14,7 @@ tokens are bounded by ``reasoning.max_completion_tokens``.
 
 from __future__ import annotations
 
+import json
 import logging
 import statistics
 import sys
@@ -37,7 +38,9 @@ class CapturingClient:
     def __init__(self) -> None:
         self.kind = "?"
         self.sizes: dict[str, list[tuple[int, int]]] = defaultdict(list)
-        self.chat = SimpleNamespace(completions=SimpleNamespace(create=self._create))
+        # the backend reads the raw HTTP response (headers and body bytes) to classify what came back
+        raw = SimpleNamespace(create=self._create)
+        self.chat = SimpleNamespace(completions=SimpleNamespace(create=self._create, with_raw_response=raw))
 
     def _create(self, messages: list[dict[str, Any]], **_: Any) -> Any:
         chars, images = 0, 0
@@ -50,8 +53,10 @@ class CapturingClient:
                 else:
                     images += 1
         self.sizes[self.kind].append((chars, images))
-        message = SimpleNamespace(content="{}", refusal=None)
-        return SimpleNamespace(choices=[SimpleNamespace(message=message)], usage=None)
+        body = {"id": "sizing", "object": "chat.completion", "usage": None,
+                "choices": [{"index": 0, "finish_reason": "stop", "message": {"role": "assistant", "content": "{}"}}]}
+        return SimpleNamespace(headers={"content-type": "application/json"},
+                               http_response=SimpleNamespace(content=json.dumps(body).encode("utf-8")))
 
 
 class SizingBackend:

@@ -1,0 +1,34 @@
+"""bench/bench_prompt_sizes.py's stand-in client must keep the shape the OpenAI backend calls, or the
+bench breaks silently (it did once: the backend moved to ``with_raw_response``)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from metanav.reasoning.base import SummaryRequest
+from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.openai_backend import OpenAIBackend
+from metanav.types import GoalType, Instruction
+
+BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_prompt_sizes.py"
+
+
+def _bench_module():
+    spec = importlib.util.spec_from_file_location("bench_prompt_sizes", BENCH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_capturing_client_records_a_request_the_backend_accepts_the_answer_of() -> None:
+    client = _bench_module().CapturingClient()
+    config = ReasoningConfig(backend="openai", model="gpt-4o", base_url="http://127.0.0.1:9/v1",
+                             max_reasks=0, max_retries=0, cache_mode="off")
+    backend = OpenAIBackend(config, client=client)
+    client.kind = "summary"
+    result = backend.summarize(SummaryRequest(Instruction(GoalType.OBJECT, "find a chair", category="chair"), "", []))
+    assert result.status != "transport_error" and len(client.sizes["summary"]) == 1
+    chars, images = client.sizes["summary"][0]
+    assert chars > 100 and images == 0
