@@ -14,6 +14,7 @@ Prints, for the embedded GOAT benchmark with the offline MetaNav agent:
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 import sys
@@ -42,8 +43,11 @@ def _run(config, episodes, out: Path, factory=None) -> tuple[float, dict]:
 
 
 def main() -> None:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 4
-    steps = int(sys.argv[2]) if len(sys.argv) > 2 else 6
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    parser.add_argument("episodes", nargs="?", type=int, default=4, help="GOAT episodes of 2 subtasks (default 4)")
+    parser.add_argument("max_steps", nargs="?", type=int, default=6, help="steps per subtask (default 6)")
+    args = parser.parse_args()
+    n, steps = args.episodes, args.max_steps
     base = ["eval.benchmark=goat", f"eval.episodes={n}", "eval.progress=false", "eval.pictures=0", "eval.videos=0",
             f"agent.max_steps={steps}", "sim.goat_min_subtasks=2", "sim.goat_max_subtasks=2"]
     tmp = Path(tempfile.mkdtemp(prefix="bench_eval_"))

@@ -18,6 +18,7 @@ def main() -> int:
         if only and script.stem not in only:
             continue
         print(f"\n===== {script.stem} =====", flush=True)
+        sys.argv = [str(script)]  # each script with its own defaults, not run_all's arguments
         runpy.run_path(str(script), run_name="__main__")
     return 0
 
