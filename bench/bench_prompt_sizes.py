@@ -21,7 +21,7 @@ import sys
 import tempfile
 from collections import defaultdict
 from types import SimpleNamespace
-from typing import Any
+from typing import Any, ClassVar
 
 from metanav.config import load_config
 from metanav.evaluation.harness import DefaultFactory, run_evaluation
@@ -100,11 +100,14 @@ class SizingBackend:
 
 
 class SizingFactory(DefaultFactory):
-    backend: SizingBackend | None = None
+    """Every backend the harness asks for (EQA runs make a second one for the judge) records its calls."""
+
+    backends: ClassVar[list[SizingBackend]] = []
 
     def make_backend(self, config: Any) -> Any:
-        SizingFactory.backend = SizingBackend(config.reasoning)
-        return SizingFactory.backend
+        backend = SizingBackend(config.reasoning)
+        SizingFactory.backends.append(backend)
+        return backend
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -118,17 +121,21 @@ def main(argv: list[str] | None = None) -> None:
     ])
     with tempfile.TemporaryDirectory() as out:
         run_evaluation(cfg, out, factory=SizingFactory())
-    backend = SizingFactory.backend
-    assert backend is not None
+    sizes: dict[str, list[tuple[int, int]]] = defaultdict(list)
+    # the episode worker's backend and (EQA) its judge come first; the blind row's two, made after the
+    # run for OpenEQA's question-only baseline, would mix its answers into the agent's
+    for backend in SizingFactory.backends[:2 if benchmark == "eqa" else 1]:
+        for kind, calls in backend.client.sizes.items():
+            sizes[kind] += calls
     print(f"{benchmark}: request sizes of the OpenAI backend (image_size {cfg.reasoning.image_size}, "
           f"max_frontier_images {cfg.reasoning.max_frontier_images}); 1 embedded episode")
     print("| kind | calls | text chars (mean) | images (mean, max) | est. input tokens (mean) |")
     print("|---|---|---|---|---|")
-    for kind, sizes in sorted(backend.client.sizes.items()):
-        chars = [c for c, _ in sizes]
-        images = [i for _, i in sizes]
-        tokens = statistics.mean(c / CHARS_PER_TOKEN + TOKENS_PER_IMAGE * i for c, i in sizes)
-        print(f"| {kind} | {len(sizes)} | {statistics.mean(chars):.0f} | {statistics.mean(images):.1f}, {max(images)} "
+    for kind, calls in sorted(sizes.items()):
+        chars = [c for c, _ in calls]
+        images = [i for _, i in calls]
+        tokens = statistics.mean(c / CHARS_PER_TOKEN + TOKENS_PER_IMAGE * i for c, i in calls)
+        print(f"| {kind} | {len(calls)} | {statistics.mean(chars):.0f} | {statistics.mean(images):.1f}, {max(images)} "
               f"| {tokens:.0f} |")
     print(f"output tokens per call: at most reasoning.max_completion_tokens = {cfg.reasoning.max_completion_tokens}")
 
