@@ -7,6 +7,7 @@ carried out.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -235,8 +236,6 @@ def test_a_later_different_goal_picture_match_replaces_the_held_target() -> None
     other = MapObject(8, "stool", 1.0, np.array([2.0, 0.3, 2.0]), np.array([1.8, 0.0, 1.8]), np.array([2.2, 0.6, 2.2]))
     nav, _ = navigator(NavigableMap(*grids(obj), (0.0, 0.0), RES, 0.0, 0.18))
     localize(nav, obj)
-    from dataclasses import replace
-
     now = replace(state((5.0, 1.0), obj), objects=[obj, other], goal_match=8)
     nav.step(now)
     assert nav.goal is not None and nav.goal.object_id == 8

@@ -4,6 +4,7 @@ bench breaks silently (it did once: the backend moved to ``with_raw_response``).
 from __future__ import annotations
 
 import importlib.util
+import logging
 from pathlib import Path
 
 from metanav.reasoning.base import SummaryRequest
@@ -22,13 +23,16 @@ def _bench_module():
     return module
 
 
-def test_the_capturing_client_records_a_request_the_backend_accepts_the_answer_of() -> None:
+def test_the_capturing_client_records_a_request_the_backend_accepts_the_answer_of(caplog) -> None:
     client = _bench_module().CapturingClient()
     config = ReasoningConfig(backend="openai", model="gpt-4o", base_url="http://127.0.0.1:9/v1",
                              max_reasks=0, max_retries=0, cache_mode="off")
     backend = OpenAIBackend(config, client=client)
     client.kind = "summary"
-    result = backend.summarize(SummaryRequest(Instruction(GoalType.OBJECT, "find a chair", category="chair"), "", []))
-    assert result.status != "transport_error" and len(client.sizes["summary"]) == 1
+    with caplog.at_level(logging.WARNING, logger="metanav"):
+        backend.summarize(SummaryRequest(Instruction(GoalType.OBJECT, "find a chair", category="chair"), "", []))
+    assert len(client.sizes["summary"]) == 1
+    # the stand-in's "{}" was read and parsed as an answer (it lacks a summary), not a failed request
+    assert "lacks" in caplog.text and "request failed" not in caplog.text
     chars, images = client.sizes["summary"][0]
     assert chars > 100 and images == 0

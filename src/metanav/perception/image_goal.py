@@ -348,7 +348,9 @@ class ImageGoalMatcher:
         crops.sort(key=lambda x: -x[0])  # colour first: features only for the closest few
         for rank, (colour, oid, key, view) in enumerate(crops):
             if rank < int(c.max_feature_candidates):
-                ev = self._crop_evidence.get(key) or self._crop_evidence.setdefault(key, self.match_crop(view, key))
+                ev = self._crop_evidence.get(key)
+                if ev is None:
+                    ev = self._crop_evidence[key] = self.match_crop(view, key)
             else:  # far in colour: the colour term alone (features could add at most 1 − w_colour)
                 ev = Evidence(self._score(0, colour), 0, colour, "crop")
             self._keep(best, oid, ev)
