@@ -12,8 +12,9 @@ speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
    compared: equal code on the agent side must give equal records, unless the simulator changed.
 2. **1 vs 2 workers**: episodes per minute on ``--worker-episodes`` episodes of 2 subtasks and at
    most ``--worker-steps`` steps each (default 6: short, so fixed costs weigh most; pass e.g. 30
-   for episodes closer to real ones), each run a fresh process timed from its start (imports,
-   start-up and all). The fixed cost both runs pay once — importing torch and the rest before the
+   for episodes closer to real ones, or ``--worker-length paper`` for the preset's own 5–10
+   subtasks of ≤ 50 steps), each run a fresh process timed from its start (imports, start-up and
+   all). The fixed cost both runs pay once — importing torch and the rest before the
    first episode — caps the speed-up of short runs below 2×; its size, solved from the two runs (wall = fixed + work / workers), is printed.
 3. **Start-up per worker**: process start → ready for its first episode (model loaded), in a
    2-worker pool, now and at the reference.
@@ -168,10 +169,11 @@ def _child_workers(args: argparse.Namespace) -> None:
     from metanav.config import load_config
     from metanav.evaluation.harness import run_evaluation
 
+    length = [] if args.worker_length == "paper" else [
+        f"agent.max_steps={args.worker_steps}", "sim.goat_min_subtasks=2", "sim.goat_max_subtasks=2"]
     cfg = load_config("fast", "metanav", [
-        "eval.benchmark=goat", f"eval.episodes={args.worker_episodes}", f"agent.max_steps={args.worker_steps}",
-        "sim.goat_min_subtasks=2", "sim.goat_max_subtasks=2", f"eval.workers={args.workers}",
-        "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false",
+        "eval.benchmark=goat", f"eval.episodes={args.worker_episodes}", f"eval.workers={args.workers}",
+        "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", *length,
     ])
     out = Path(tempfile.mkdtemp(prefix="bench_workers_"))
     run_evaluation(cfg, out / "run")
@@ -236,7 +238,7 @@ def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--episodes", str(args.episodes),
            "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--worker-steps", str(args.worker_steps),
-           "--workers", str(workers)]
+           "--worker-length", args.worker_length, "--workers", str(workers)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
@@ -289,6 +291,8 @@ def main() -> None:
     parser.add_argument("--max-steps", type=int, default=12)
     parser.add_argument("--worker-episodes", type=int, default=6)
     parser.add_argument("--worker-steps", type=int, default=6, help="steps per subtask in part 2")
+    parser.add_argument("--worker-length", choices=("short", "paper"), default="short",
+                        help="part 2's episodes: short (2 subtasks, --worker-steps) or the preset's paper length")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--skip", choices=("steps", "workers", "startup"), action="append", default=[])
     parser.add_argument("--child", choices=("steps", "workers", "startup"), help=argparse.SUPPRESS)
@@ -314,7 +318,9 @@ def main() -> None:
         print(f"  {_load()}")
     if "workers" not in args.skip:
         n = args.worker_episodes
-        print(f"\n2. {n} GOAT episodes (2 subtasks, ≤ {args.worker_steps} steps), local workers, whole process timed")
+        length = ("paper length: 5–10 subtasks, ≤ 50 steps" if args.worker_length == "paper"
+                  else f"2 subtasks, ≤ {args.worker_steps} steps")
+        print(f"\n2. {n} GOAT episodes ({length}), local workers, whole process timed")
         one, wall1 = _run_child(REPO, "workers", args, workers=1)
         two, wall2 = _run_child(REPO, "workers", args, workers=2)
         print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s wall, {one['cpu_s']:.1f} s CPU in all its processes)")

@@ -17,7 +17,7 @@ import pytest
 
 from metanav.config import ConfigError, load_config
 from metanav.evaluation import rundir
-from metanav.evaluation.harness import run_evaluation
+from metanav.evaluation.harness import longest_first, run_evaluation
 
 FAKES_DIR = str(Path(F.__file__).parent)
 VOLATILE = ("wall_s", "model_ms")
@@ -107,7 +107,7 @@ KILL_SCRIPT = textwrap.dedent(
     sys.path.insert(0, {fakes!r})
     import evalfakes as F
     from metanav.config import load_config
-    from metanav.evaluation.harness import run_evaluation
+    from metanav.evaluation.harness import longest_first, run_evaluation
     cfg = load_config("fast", "metanav", ["eval.progress=false", "eval.videos=0", "eval.pictures=0"])
     run_evaluation(cfg, {out!r}, episodes=F.make_goat_episodes(8), factory=F.FakeFactory(sleep_s=0.03))
     """
@@ -150,6 +150,13 @@ def test_two_pool_workers_match_one(tmp_path):
     order = lambda rs: sorted(_stable(rs), key=lambda r: (r["episode_index"], r["subtask_index"]))
     assert order(_lines(tmp_path / "one")) == order(_lines(tmp_path / "two"))
     assert one["success_rate"] == two["success_rate"] and one["spl"] == two["spl"]
+
+
+def test_pools_are_handed_the_longest_episodes_first():
+    """A 3-subtask episode handed out last would run alone at the end while the other worker idles."""
+    eps = [F.goat_episode(i, [(2.0, 2.0)] * n) for i, n in enumerate((1, 3, 2, 3, 1))]
+    order = [index for index, _ in longest_first(list(enumerate(eps)))]
+    assert order == [1, 3, 2, 0, 4]  # most subtasks first, ties in index order
 
 
 def test_ray_executor_matches_one_worker(tmp_path):

@@ -300,7 +300,16 @@ def _run_inline(config: MetaNavConfig, out_dir: str, factory: Factory, pending: 
         worker.close()
 
 
+def longest_first(pending: Sequence[tuple[int, Episode]]) -> list[tuple[int, Episode]]:
+    """``pending`` with the episodes of most subtasks first (ties in index order), the order a pool
+    is handed them: a long episode started last would keep one worker busy while the others idle
+    (GOAT's 5–10 subtasks differ 2× in cost). Records do not depend on the order; the log is
+    written as episodes finish and read back by episode key."""
+    return sorted(pending, key=lambda item: (-len(item[1].subtasks), item[0]))
+
+
 def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
+    pending = longest_first(pending)
     workers = min(int(config.eval.workers), len(pending))
     threads = worker_setup.threads_per_worker(workers)
     # the real stack's modules, imported once by the fork server (a test's stand-ins need none of them)
@@ -345,7 +354,7 @@ def _run_ray(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Seq
         actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
         actors = [actor_cls.remote(config, out_dir, factory) for _ in range(workers)]
         pool = ActorPool(actors)
-        yield from pool.map_unordered(lambda actor, item: actor.run.remote(*item), list(pending))
+        yield from pool.map_unordered(lambda actor, item: actor.run.remote(*item), longest_first(pending))
     finally:
         if started_here:
             ray.shutdown()
