@@ -16,8 +16,8 @@ import evalfakes as F
 import pytest
 
 from metanav.config import ConfigError, load_config
-from metanav.evaluation import rundir
-from metanav.evaluation.harness import longest_first, run_evaluation
+from metanav.evaluation import harness, rundir
+from metanav.evaluation.harness import pool_order, run_evaluation
 
 FAKES_DIR = str(Path(F.__file__).parent)
 VOLATILE = ("wall_s", "model_ms")
@@ -107,7 +107,7 @@ KILL_SCRIPT = textwrap.dedent(
     sys.path.insert(0, {fakes!r})
     import evalfakes as F
     from metanav.config import load_config
-    from metanav.evaluation.harness import longest_first, run_evaluation
+    from metanav.evaluation.harness import pool_order, run_evaluation
     cfg = load_config("fast", "metanav", ["eval.progress=false", "eval.videos=0", "eval.pictures=0"])
     run_evaluation(cfg, {out!r}, episodes=F.make_goat_episodes(8), factory=F.FakeFactory(sleep_s=0.03))
     """
@@ -152,11 +152,15 @@ def test_two_pool_workers_match_one(tmp_path):
     assert one["success_rate"] == two["success_rate"] and one["spl"] == two["spl"]
 
 
-def test_pools_are_handed_the_longest_episodes_first():
-    """A 3-subtask episode handed out last would run alone at the end while the other worker idles."""
-    eps = [F.goat_episode(i, [(2.0, 2.0)] * n) for i, n in enumerate((1, 3, 2, 3, 1))]
-    order = [index for index, _ in longest_first(list(enumerate(eps)))]
-    assert order == [1, 3, 2, 0, 4]  # most subtasks first, ties in index order
+def test_pools_are_handed_the_last_episodes_longest_first(monkeypatch):
+    """A 3-subtask episode handed out last would run alone at the end while the other worker idles;
+    before the tail, index order keeps a house's episodes together."""
+    monkeypatch.setattr(harness, "TAIL_PER_WORKER", 3)
+    sizes = (3, 1, 1, 3, 2, 3, 1)  # subtasks of episodes 0-6
+    eps = list(enumerate(F.goat_episode(i, [(2.0, 2.0)] * n) for i, n in enumerate(sizes)))
+    assert [i for i, _ in pool_order(eps, workers=2)] == [0, 3, 5, 4, 1, 2, 6]  # the last 6 sorted
+    assert [i for i, _ in pool_order(eps, workers=1)] == [0, 1, 2, 3, 5, 4, 6]  # the last 3 sorted
+    assert [i for i, _ in pool_order(eps[:2], workers=2)] == [0, 1]
 
 
 def test_ray_executor_matches_one_worker(tmp_path):

@@ -300,17 +300,27 @@ def _run_inline(config: MetaNavConfig, out_dir: str, factory: Factory, pending: 
         worker.close()
 
 
-def longest_first(pending: Sequence[tuple[int, Episode]]) -> list[tuple[int, Episode]]:
-    """``pending`` with the episodes of most subtasks first (ties in index order), the order a pool
-    is handed them: a long episode started last would keep one worker busy while the others idle
-    (GOAT's 5–10 subtasks differ 2× in cost). Records do not depend on the order; the log is
-    written as episodes finish and read back by episode key."""
-    return sorted(pending, key=lambda item: (-len(item[1].subtasks), item[0]))
+# the last episodes a pool is handed, per worker, that go longest first (see pool_order)
+TAIL_PER_WORKER = 3
+
+
+def pool_order(pending: Sequence[tuple[int, Episode]], workers: int) -> list[tuple[int, Episode]]:
+    """The order a pool of ``workers`` is handed ``pending``: index order, except that the last
+    ``TAIL_PER_WORKER × workers`` episodes go most subtasks first (ties in index order).
+
+    Why: a long episode handed out last runs alone while the other workers idle (GOAT's 5–10
+    subtasks differ 2× in cost); on 6-episode runs that tail is most of the run. Sorting the whole
+    run instead would scatter each house's episodes over the run, and a worker keeps only a few
+    built houses (sim/world.py): replaying the 100 report-seed episodes' times, that built 90
+    houses instead of 40 for a 0.3 % shorter schedule. Records do not depend on the order (the log is read back by key)."""
+    pending = list(pending)
+    cut = max(0, len(pending) - TAIL_PER_WORKER * max(1, int(workers)))
+    return pending[:cut] + sorted(pending[cut:], key=lambda item: (-len(item[1].subtasks), item[0]))
 
 
 def _run_pool(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Sequence[tuple[int, Episode]]) -> Iterator[list[dict[str, Any]]]:
-    pending = longest_first(pending)
     workers = min(int(config.eval.workers), len(pending))
+    pending = pool_order(pending, workers)
     threads = worker_setup.threads_per_worker(workers)
     # the real stack's modules, imported once by the fork server (a test's stand-ins need none of them)
     real = isinstance(factory, DefaultFactory)
@@ -354,7 +364,7 @@ def _run_ray(config: MetaNavConfig, out_dir: str, factory: Factory, pending: Seq
         actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
         actors = [actor_cls.remote(config, out_dir, factory) for _ in range(workers)]
         pool = ActorPool(actors)
-        yield from pool.map_unordered(lambda actor, item: actor.run.remote(*item), longest_first(pending))
+        yield from pool.map_unordered(lambda actor, item: actor.run.remote(*item), pool_order(pending, workers))
     finally:
         if started_here:
             ray.shutdown()
