@@ -14,8 +14,11 @@ speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
    most ``--worker-steps`` steps each (default 6: short, so fixed costs weigh most; pass e.g. 30
    for episodes closer to real ones, or ``--worker-length paper`` for the preset's own 5–10
    subtasks of ≤ 50 steps), each run a fresh process timed from its start (imports, start-up and
-   all). The fixed cost both runs pay once — importing torch and the rest before the
-   first episode — caps the speed-up of short runs below 2×; its size, solved from the two runs (wall = fixed + work / workers), is printed.
+   all). Printed beside the speed-up: how busy the machine's cores were (an in-process worker
+   already keeps more than one busy: Open3D's ray caster, OpenCV and torch use every core), the
+   time inside subtasks (Σ of the records' ``wall_s``: how much slower a subtask runs when two run
+   side by side) and the time outside them (imports, start-up, houses, the wait for the last
+   episode), which caps the speed-up of short runs.
 3. **Start-up per worker**: process start → ready for its first episode (model loaded), in a
    2-worker pool, now and at the reference.
 
@@ -182,7 +185,7 @@ def _child_workers(args: argparse.Namespace) -> None:
         ({k: v for k, v in r.items() if k not in VOLATILE} for r in recs),
         key=lambda r: (r["episode_index"], r["subtask_index"]),
     )
-    print(json.dumps({"records": records}))
+    print(json.dumps({"records": records, "subtask_wall_s": sum(float(r["wall_s"]) for r in recs)}))
 
 
 def _ready_report() -> dict[str, float]:
@@ -240,16 +243,30 @@ def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1
            "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--worker-steps", str(args.worker_steps),
            "--worker-length", args.worker_length, "--workers", str(workers)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    busy_before = _machine_busy_s()
     started = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - started
+    busy = _machine_busy_s() - busy_before
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"{mode} run with {tree} failed:\n{proc.stderr[-3000:]}")
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    # CPU seconds of the run's whole process tree (workers and fork server are reaped inside it)
+    # CPU seconds of the processes the run waited for: the pool's workers, forked by the fork
+    # server, are not all among them, so part 2 prints the machine's busy time instead
     result["cpu_s"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    result["machine_busy_s"] = busy
     return result, wall
+
+
+def _machine_busy_s() -> float:
+    """Seconds the machine's cores have been busy since boot, all processes (``/proc/stat``: every
+    column but idle and iowait). A run's share of ``cores × wall`` says how many cores it used,
+    provided nothing else runs meanwhile (the load average printed beside it)."""
+    with open("/proc/stat", encoding="ascii") as fh:
+        fields = [int(x) for x in fh.readline().split()[1:]]
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)
+    return (sum(fields) - idle) / os.sysconf("SC_CLK_TCK")
 
 
 def _load() -> str:
@@ -323,12 +340,17 @@ def main() -> None:
         print(f"\n2. {n} GOAT episodes ({length}), local workers, whole process timed")
         one, wall1 = _run_child(REPO, "workers", args, workers=1)
         two, wall2 = _run_child(REPO, "workers", args, workers=2)
-        print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s wall, {one['cpu_s']:.1f} s CPU in all its processes)")
-        print(f"  2 workers: {60.0 * n / wall2:6.2f} episodes/min ({wall2:.1f} s wall, {two['cpu_s']:.1f} s CPU) → {wall1 / wall2:.2f}×")
-        fixed = 2.0 * wall2 - wall1  # wall = fixed + work / workers, solved from the two runs
-        print(f"  fixed cost paid once per run (imports before the first episode), solved from the two: {fixed:.1f} s;"
-              f" the episodes alone: {max(wall1 - fixed, 0.0):.1f} s vs {max(wall2 - fixed, 0.0):.1f} s")
-        print("  (when other processes hold the cores, 2 workers cannot get 2 of them: compare the CPU seconds)")
+        cores = os.cpu_count() or 1
+        used = lambda res, wall: f"machine busy {res['machine_busy_s']:.1f} s = {res['machine_busy_s'] / wall:.2f} of its {cores} cores"
+        print(f"  1 worker : {60.0 * n / wall1:6.2f} episodes/min ({wall1:.1f} s wall; {used(one, wall1)})")
+        print(f"  2 workers: {60.0 * n / wall2:6.2f} episodes/min ({wall2:.1f} s wall; {used(two, wall2)}) → {wall1 / wall2:.2f}×")
+        inside1, inside2 = one["subtask_wall_s"], two["subtask_wall_s"]
+        print(f"  inside the subtasks (Σ of the records' wall_s): {inside1:.1f} s with 1 worker, {inside2:.1f} s with 2"
+              f" ({inside2 / max(inside1, 1e-9):.2f}× per subtask when two run side by side); outside them"
+              f" (imports, start-up, houses, the wait for the last episode): {wall1 - inside1:.1f} s vs ≈ {wall2 - inside2 / 2:.1f} s")
+        print("  (a 1-worker run that keeps more than one core busy — Open3D's ray caster, OpenCV and torch use"
+              " every core in an in-process worker — leaves 2 workers less than 2× to gain;"
+              " other processes' load counts as busy too)")
         print(f"  2-worker records equal to 1-worker: {one['records'] == two['records']}")
         print(f"  {_load()}")
     if "startup" not in args.skip:
