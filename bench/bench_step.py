@@ -18,7 +18,8 @@ speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
    already keeps more than one busy: Open3D's ray caster, OpenCV and torch use every core), the
    time inside subtasks (Σ of the records' ``wall_s``: how much slower a subtask runs when two run
    side by side) and the time outside them (imports, start-up, houses, the wait for the last
-   episode), which caps the speed-up of short runs.
+   episode), which caps the speed-up of short runs. ``--pinned-baseline`` adds a 1-worker run with
+   every pool on one thread, the share each of 2 workers gets.
 3. **Start-up per worker**: process start → ready for its first episode (model loaded), in a
    2-worker pool, now and at the reference.
 
@@ -169,6 +170,11 @@ def _child_steps(args: argparse.Namespace) -> None:
 
 
 def _child_workers(args: argparse.Namespace) -> None:
+    if args.pin_threads:  # every pool of this in-process worker capped before the run imports more
+        import metanav.sim.render  # noqa: F401  (so that its ray caster is capped too)
+        from metanav.evaluation.workers import pin_worker
+
+        pin_worker(args.pin_threads)
     from metanav.config import load_config
     from metanav.evaluation.harness import run_evaluation
 
@@ -237,11 +243,11 @@ def _ready_report_task(_: int) -> dict[str, float]:
 # --------------------------------------------------------------------------------------------------
 
 
-def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1) -> tuple[dict, float]:
+def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1, pin: int = 0) -> tuple[dict, float]:
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--episodes", str(args.episodes),
            "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--worker-steps", str(args.worker_steps),
-           "--worker-length", args.worker_length, "--workers", str(workers)]
+           "--worker-length", args.worker_length, "--workers", str(workers), "--pin-threads", str(pin)]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     busy_before = _machine_busy_s()
     started = time.perf_counter()
@@ -260,13 +266,13 @@ def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1
 
 
 def _machine_busy_s() -> float:
-    """Seconds the machine's cores have been busy since boot, all processes (``/proc/stat``: every
-    column but idle and iowait). A run's share of ``cores × wall`` says how many cores it used,
-    provided nothing else runs meanwhile (the load average printed beside it)."""
+    """Seconds the machine's cores have been busy since boot, all processes (``/proc/stat``: user,
+    nice, system, irq, softirq, steal; guest time is inside user already). A run's share of
+    ``cores × wall`` says how many cores it used, provided nothing else runs meanwhile (the load
+    average printed beside it)."""
     with open("/proc/stat", encoding="ascii") as fh:
-        fields = [int(x) for x in fh.readline().split()[1:]]
-    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)
-    return (sum(fields) - idle) / os.sysconf("SC_CLK_TCK")
+        user, nice, system, _idle, _iowait, irq, softirq, steal = (int(x) for x in fh.readline().split()[1:9])
+    return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
 
 
 def _load() -> str:
@@ -311,6 +317,9 @@ def main() -> None:
     parser.add_argument("--worker-length", choices=("short", "paper"), default="short",
                         help="part 2's episodes: short (2 subtasks, --worker-steps) or the preset's paper length")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--pinned-baseline", action="store_true",
+                        help="part 2 also runs 1 worker with every pool pinned to 1 thread (what each of 2 workers gets)")
+    parser.add_argument("--pin-threads", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--skip", choices=("steps", "workers", "startup"), action="append", default=[])
     parser.add_argument("--child", choices=("steps", "workers", "startup"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -351,6 +360,10 @@ def main() -> None:
         print("  (a 1-worker run that keeps more than one core busy — Open3D's ray caster, OpenCV and torch use"
               " every core in an in-process worker — leaves 2 workers less than 2× to gain;"
               " other processes' load counts as busy too)")
+        if args.pinned_baseline:
+            pinned, wall_p = _run_child(REPO, "workers", args, workers=1, pin=1)
+            print(f"  1 worker pinned to 1 thread: {wall_p:.1f} s wall ({used(pinned, wall_p)}): the second core is worth"
+                  f" {wall_p / wall1:.2f}× to one worker; 2 workers are {wall_p / wall2:.2f}× faster than one on one thread")
         print(f"  2-worker records equal to 1-worker: {one['records'] == two['records']}")
         print(f"  {_load()}")
     if "startup" not in args.skip:
