@@ -107,7 +107,7 @@ KILL_SCRIPT = textwrap.dedent(
     sys.path.insert(0, {fakes!r})
     import evalfakes as F
     from metanav.config import load_config
-    from metanav.evaluation.harness import pool_order, run_evaluation
+    from metanav.evaluation.harness import run_evaluation
     cfg = load_config("fast", "metanav", ["eval.progress=false", "eval.videos=0", "eval.pictures=0"])
     run_evaluation(cfg, {out!r}, episodes=F.make_goat_episodes(8), factory=F.FakeFactory(sleep_s=0.03))
     """

@@ -312,7 +312,8 @@ def pool_order(pending: Sequence[tuple[int, Episode]], workers: int) -> list[tup
     subtasks differ 2× in cost); on 6-episode runs that tail is most of the run. Sorting the whole
     run instead would scatter each house's episodes over the run, and a worker keeps only a few
     built houses (sim/world.py): replaying the 100 report-seed episodes' times, that built 90
-    houses instead of 40 for a 0.3 % shorter schedule. Records do not depend on the order (the log is read back by key)."""
+    houses instead of 40 for a 0.3 % shorter schedule. Records do not depend on the order (the
+    log is read back by key)."""
     pending = list(pending)
     cut = max(0, len(pending) - TAIL_PER_WORKER * max(1, int(workers)))
     return pending[:cut] + sorted(pending[cut:], key=lambda item: (-len(item[1].subtasks), item[0]))
