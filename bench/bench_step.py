@@ -36,7 +36,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -248,19 +247,16 @@ def _run_child(tree: Path, mode: str, args: argparse.Namespace, workers: int = 1
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", mode, "--episodes", str(args.episodes),
            "--max-steps", str(args.max_steps), "--worker-episodes", str(args.worker_episodes), "--worker-steps", str(args.worker_steps),
            "--worker-length", args.worker_length, "--workers", str(workers), "--pin-threads", str(pin)]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     busy_before = _machine_busy_s()
     started = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - started
     busy = _machine_busy_s() - busy_before
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if proc.returncode != 0:
         raise SystemExit(f"{mode} run with {tree} failed:\n{proc.stderr[-3000:]}")
     result = json.loads(proc.stdout.strip().splitlines()[-1])
-    # CPU seconds of the processes the run waited for: the pool's workers, forked by the fork
-    # server, are not all among them, so part 2 prints the machine's busy time instead
-    result["cpu_s"] = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    # the machine's busy time, not the CPU seconds of the processes the run waited for: a pool's
+    # workers, forked by the fork server, are not all among those
     result["machine_busy_s"] = busy
     return result, wall
 
