@@ -193,3 +193,17 @@ def test_one_episode_reads_right(tmp_path):
     text = (tmp_path / "c" / "report.md").read_text()
     assert "Each row: 1 episode (" in text
     assert "1 episodes" not in text and "1 episodes" not in (tmp_path / "r" / "report.md").read_text()
+
+
+def test_building_the_parser_imports_no_heavy_library():
+    """`metanav --help`, `compare` and every command's argument parsing run before any model or
+    simulator is needed; the openai client, torch, Open3D and matplotlib cost 1–8 s to import each,
+    so they load only where a command uses them (a fresh interpreter, since tests import them all)."""
+    import subprocess
+    import sys
+
+    heavy = ("openai", "torch", "sentence_transformers", "open3d", "matplotlib", "cv2")
+    code = ("import sys; from metanav.cli import build_parser; build_parser(); "
+            f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip() == ""

@@ -15,7 +15,8 @@ import pytest
 from metanav.reasoning import openai_backend as ob
 from metanav.reasoning.base import FrontierScoringRequest, ReasoningError, ReflectionRequest, SummaryRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.health import fallback_warning, run_preflight
+from metanav.evaluation.summary import fallback_warning
+from metanav.reasoning.health import run_preflight
 from metanav.reasoning.openai_backend import OpenAIBackend
 from metanav.reasoning.parsing import parse_reflection
 from metanav.reasoning.sanitize import REPLACEMENT, clean_text, clean_value, sendable

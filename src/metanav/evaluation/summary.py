@@ -18,13 +18,23 @@ from metanav.evaluation import failure_causes, metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.runner import MODEL_COMPONENTS
 from metanav.evaluation.vocabulary import describe_vocabulary
-from metanav.reasoning.health import fallback_warning
 
 # Paper Table 6 rows; always present in ``latency_ms`` (None when a run reported no such timing).
 LATENCY_KEYS = ("projection", "fusion", "scoring", "vlm", "reflection")
 # Paper Table 7 columns; always present in ``calls_per_episode``.
 CALL_KEYS = ("navigation", "reflection", "summary")
 GOAL_TYPE_ORDER = ("object", "description", "image", "question")
+
+
+def fallback_warning(calls: int, fallbacks: int, max_share: float) -> str | None:
+    """The line that opens the printed result and report.md when more than ``max_share`` of
+    ``calls`` fell back to their documented defaults (an SR table from a dead endpoint must not look
+    like a result); None otherwise."""
+    if calls <= 0 or fallbacks <= 0 or fallbacks <= max_share * calls:
+        return None
+    return (f"WARNING: {fallbacks} of {calls} model calls ({100.0 * fallbacks / calls:.0f}%) fell back to a "
+            f"default answer (more than {100.0 * max_share:g}%): these results say little about the model; "
+            "check the endpoint (see the recorded failures)")
 
 
 def _by_episode(records: list[SubtaskRecord]) -> dict[str, list[SubtaskRecord]]:

@@ -1,12 +1,13 @@
-"""Is the model endpoint usable, and did a run really use it? The preflight and the fallback warning.
+"""Is the model endpoint usable? The preflight before the first episode.
 
 * :func:`check_endpoint` — before the first episode: the endpoint answers and serves the configured
   model(s); otherwise one line naming the endpoint and the fix (``--allow-offline-fallback``).
 * :func:`run_preflight` — the harness's entry: a backend with a ``preflight()`` is checked; with
   ``reasoning.allow_offline_fallback`` a failure becomes a warning and the run goes on on fallbacks.
-* :func:`fallback_warning` — the line that opens the printed result and report.md when more than
-  ``reasoning.fallback_warn_share`` of the model calls fell back to their documented defaults (an
-  SR table from a dead endpoint must not look like a result).
+
+Whether a finished run really used the model is the summary's job
+(:func:`metanav.evaluation.summary.fallback_warning`); it lives there so that reading results never
+imports the ``openai`` client (about 1 s).
 """
 
 from __future__ import annotations
@@ -98,13 +99,3 @@ def run_preflight(backend: Any, allow_offline_fallback: bool) -> str | None:
         log.warning("%s", warning)
         return warning
     return None
-
-
-def fallback_warning(calls: int, fallbacks: int, max_share: float) -> str | None:
-    """The warning line when more than ``max_share`` of ``calls`` fell back, else None."""
-    if calls <= 0 or fallbacks <= 0 or fallbacks <= max_share * calls:
-        return None
-    return (f"WARNING: {fallbacks} of {calls} model calls ({100.0 * fallbacks / calls:.0f}%) fell back to a "
-            f"default answer (more than {100.0 * max_share:g}%): these results say little about the model; "
-            "check the endpoint (see the recorded failures)")
-
