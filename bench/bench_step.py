@@ -10,6 +10,9 @@ speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
    the offline model calls (MiniLM frontier scoring, target checks, rules) and the rest of the
    agent and the harness. The two runs' records (trajectories, successes, calls, decisions) are
    compared: equal code on the agent side must give equal records, unless the simulator changed.
+   Beside them, in wall time: the library calls inside the step that run on new inputs at every
+   step (Open3D's ray cast of the views, OpenCV's SIFT for image goals, MiniLM's forward passes),
+   against a third of the reference's step — the room a 3× cheaper step with equal records has.
 2. **1 vs 2 workers**: episodes per minute on ``--worker-episodes`` episodes of 2 subtasks and at
    most ``--worker-steps`` steps each (default 6: short, so fixed costs weigh most; pass e.g. 30
    for episodes closer to real ones, or ``--worker-length paper`` for the preset's own 5–10
@@ -141,6 +144,7 @@ def _child_steps(args: argparse.Namespace) -> None:
 
     SpatialMemory.update = update_with_stages
     _patch(SpatialMemory, "update", timers["d1"])
+    library = _patch_library_calls()
     out = Path(tempfile.mkdtemp(prefix="bench_step_"))
     c0, w0 = time.thread_time(), time.perf_counter()
     run_evaluation(cfg, out / "run", episodes=episodes)
@@ -164,8 +168,48 @@ def _child_steps(args: argparse.Namespace) -> None:
         "cpu_ms_total": 1000.0 * cpu / steps,
         "wall_ms": {k: 1000.0 * v / steps for k, v in parts_wall.items()},
         "d1_cpu_ms": {k: v / steps for k, v in stages.items()},
+        "library_wall_ms": {k: 1000.0 * v.wall / steps for k, v in library.items()},
         "records": records,
     }))
+
+
+# Library calls inside a step that no change keeping the records can make cheaper: each runs on new
+# inputs at every step (new poses, new views, new object texts). (module, class, method) per part;
+# a checkout without one (the reference) skips it.
+LIBRARY_CALLS = {
+    "Open3D ray cast (the views)": ("metanav.sim.render", "Renderer", "cast"),
+    "OpenCV SIFT features (image goals)": ("metanav.perception.image_goal", "ImageGoalMatcher", "_features"),
+    "MiniLM forward passes (torch)": ("metanav.reasoning.offline", "Embedder", "_encode"),
+}
+
+
+def _patch_library_calls() -> dict[str, _Timer]:
+    import importlib
+
+    timers: dict[str, _Timer] = {}
+    for label, (module, cls_name, method) in LIBRARY_CALLS.items():
+        try:
+            cls = getattr(importlib.import_module(module), cls_name, None)
+        except ModuleNotFoundError:
+            continue
+        if cls is not None and hasattr(cls, method):
+            timers[label] = _Timer()
+            _patch(cls, method, timers[label])
+    return timers
+
+
+def _print_library_floor(now: dict, ref: dict) -> None:
+    """What the step's library calls alone cost (wall), against a third of the reference's step."""
+    calls = now.get("library_wall_ms", {})
+    if not calls:
+        return
+    print("  library calls alone, on new inputs every step (wall ms per step, now):")
+    for label, ms in calls.items():
+        print(f"    {label:36s} {ms:7.1f}")
+    together, third = sum(calls.values()), ref["wall_ms"]["total"] / 3.0
+    verdict = "more than" if together > third else "within"
+    print(f"    {'together':36s} {together:7.1f}   {verdict} a third of the reference's whole step ({third:.1f} ms):"
+          f" a 3× cheaper step with equal records {'cannot fit around them' if together > third else 'is not ruled out by them'}")
 
 
 def _child_workers(args: argparse.Namespace) -> None:
@@ -335,6 +379,7 @@ def main() -> None:
         print(f"  {now['steps']} steps now" + (f", {ref['steps']} at the reference" if ref else ""))
         _print_steps(now, ref)
         if ref:
+            _print_library_floor(now, ref)
             same = now["records"] == ref["records"]
             print(f"  records equal to the reference's: {same}" + ("" if same else " (the simulator or the agent changed)"))
         print(f"  {_load()}")
