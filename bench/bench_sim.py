@@ -40,7 +40,7 @@ from metanav.sim.episodes import make_episodes
 from metanav.sim.house import generate_house
 from metanav.sim.meshes import build_scene_mesh
 from metanav.sim.navigation import NavMap
-from metanav.sim.render import Renderer, camera_rays
+from metanav.sim.render import Renderer, camera_rays, set_ray_cast_threads
 from metanav.types import Action, CameraIntrinsics
 
 SEEDS = (0, 1, 2)
@@ -151,6 +151,8 @@ def main() -> None:
     print(f"  one step's 3 views: 320² {3 * ms320:.0f} ms vs paper 1280² {3 * ms1280:.0f} ms "
           f"({ms1280 / ms320:.1f}x) -> the embedded default is 320²")
 
+    ray_cast_floor(cfg, [(r[4], r[5], r[6]) for r in rows])
+
     print("\n== reference: brute-force numpy ray-triangle test (no BVH), same house and camera")
     small = CameraIntrinsics.from_hfov(12, 12, 120.0)
     rays = camera_rays(t_wc, small).reshape(-1, 6)
@@ -194,6 +196,37 @@ def main() -> None:
     ms_exec = (time.perf_counter() - t) / 5 * 1000
     print(f"  observe: {ms_obs:.0f} ms (3 views), first step {ms_first:.0f} ms (7 views); execute incl. its 3 views {ms_exec:.0f} ms")
     print(f"  RSS now {rss_mb():.0f} MB")
+
+
+def ray_cast_floor(cfg, houses: list, poses_per_house: int = 20) -> None:
+    """CPU of Open3D's ray cast alone for one step's views (the sensor's size, tilt and view count of
+    the default preset) on one thread — the share each of 2 workers gets on 2 cores — over random
+    navigable poses. Every step casts new rays, so no change that keeps the images can skip it: it
+    is a floor under a step's cost and under a table's wall time (per 100,000 steps, on all cores)."""
+    sensor, views = cfg.sensor, 3
+    k = CameraIntrinsics.from_hfov(int(sensor.width), int(sensor.height), float(sensor.hfov_deg))
+    set_ray_cast_threads(1)
+    rng = np.random.default_rng(0)
+    cpu_ms = []
+    try:
+        for house, mesh, nav in houses:
+            renderer = Renderer(house, mesh)
+            points = nav.navigable_points()
+            for _ in range(poses_per_house):
+                p, yaw = points[rng.integers(len(points))], rng.uniform(0.0, 2.0 * np.pi)
+                rays = np.concatenate([
+                    camera_rays(camera_to_world(p, quat_from_yaw(yaw + j * 2.0 * np.pi / views), float(sensor.height_m),
+                                                float(sensor.tilt_deg)), k).reshape(-1, 6) for j in range(views)])
+                c = time.process_time()
+                renderer.cast(rays)
+                cpu_ms.append((time.process_time() - c) * 1000.0)
+    finally:
+        set_ray_cast_threads(0)
+    med, low = float(np.median(cpu_ms)), float(np.min(cpu_ms))
+    cores = os.cpu_count() or 1
+    print(f"\n== ray-cast floor of a step: {views} views of {k.width}x{k.height}, one thread, {len(cpu_ms)} random poses")
+    print(f"  Open3D ray cast alone: median {med:.1f} ms CPU per step (least {low:.1f}); per 100,000 steps "
+          f"{med * 1e5 / 1000 / 60 / cores:.0f} min on all {cores} cores, whatever else the step does")
 
 
 # --------------------------------------------------------------------------------------------------
