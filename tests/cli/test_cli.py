@@ -207,3 +207,31 @@ def test_building_the_parser_imports_no_heavy_library():
             f"print(','.join(m for m in {heavy!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.strip() == ""
+
+
+def test_compare_plots_sensitivity_from_one_run_per_value(capsys, tmp_path):
+    """Figures 5–6 on report seeds: one eval per value, then compare reads each run's value from
+    its config.yaml and plots them in value order; a repeated value or a missing --out is refused."""
+    flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=50"]
+    eps = F.make_goat_episodes(2)
+    for n in (3, 1, 5):
+        cfg = load_config("fast", "metanav", [*flags, f"planner.replan_interval={n}"])
+        run_evaluation(cfg, tmp_path / f"replan_{n}", episodes=eps, factory=F.FakeFactory(), label=f"n{n}")
+    runs = [str(tmp_path / f"replan_{n}") for n in (3, 1, 5)]
+    rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "replan_interval", "--out", str(tmp_path / "cmp"))
+    assert rc == 0, err
+    assert (tmp_path / "cmp" / "sensitivity_replan_interval.png").stat().st_size > 0
+    from metanav.commands.compare import setting_of
+
+    assert [setting_of(tmp_path / f"replan_{n}", "planner.replan_interval") for n in (1, 3, 5)] == [1, 3, 5]
+    rc, _, err = _run(capsys, "compare", runs[0], runs[0], "--allow-mismatch", "--sensitivity", "replan_interval",
+                      "--out", str(tmp_path / "cmp2"))
+    assert rc == 2 and "share a value of planner.replan_interval" in err
+    rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "replan_interval")
+    assert rc == 2 and "give --out" in err
+    rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "no_such_knob", "--out", str(tmp_path / "cmp3"))
+    assert rc == 2 and "unknown sweep parameter 'no_such_knob'" in err
+    (tmp_path / "replan_5" / "config.yaml").write_text("planner: [unclosed\n")
+    rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "replan_interval", "--out", str(tmp_path / "cmp4"))
+    assert rc == 2 and "config.yaml" in err and "Traceback" not in err
+    assert not (tmp_path / "cmp4").exists()  # refused before anything was written

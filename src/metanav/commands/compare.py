@@ -5,6 +5,8 @@ runs (its sub-folders) are all compared. Rows are labelled with the configuratio
 made with. Runs that differ in benchmark, episodes, seed, protocol, motion, sensor or step budget are
 refused (the keys are named); ``--allow-mismatch`` compares them anyway under a loud warning. The
 paired block (:mod:`metanav.evaluation.paired`) is printed as a table, or as JSON with ``--json``.
+``--sensitivity NAME`` also plots SR/SPL against a setting read from each run's config (Figures
+5–6 from one ``eval`` per value: ``sweep`` refuses report seeds).
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--allow-mismatch", action="store_true",
                         help="compare runs whose benchmark, episodes, seed, protocol, sensor or step budget differ (warns)")
     parser.add_argument("--out", default=None, metavar="DIR", help="also write compare.md, compare.json, report.html and plots here")
+    parser.add_argument("--sensitivity", default=None, metavar="NAME",
+                        help="also plot SR/SPL against this setting, read from each run's config.yaml (replan_interval, "
+                             "buffer_size or a config key): Figures 5-6 from one eval per value, where sweep refuses "
+                             "report seeds (needs --out)")
 
 
 def run_folders(paths: list[str]) -> list[Path]:
@@ -153,6 +159,8 @@ def run(args: argparse.Namespace) -> int:
     from metanav.evaluation.paired import paired_markdown
     from metanav.evaluation.report import comparison_table, load_summary
 
+    if args.sensitivity and not args.out:
+        raise ValueError("--sensitivity writes a plot: give --out DIR too")
     if args.out:
         check_compare_out(Path(args.out))  # before any work, so a refused folder is left untouched
     result = build_comparison(args.runs, args.reference, args.allow_mismatch)
@@ -170,9 +178,55 @@ def run(args: argparse.Namespace) -> int:
         print()
         print(paired)
         print(conventions)
+    # read and checked before anything is written, so a refused setting leaves --out as it was
+    points = sensitivity_points(args.sensitivity, [Path(r["dir"]) for r in result["runs"]]) if args.sensitivity else None
     if args.out:
         _write_out(Path(args.out), result, rows, table, paired, conventions)
+    if points is not None:
+        print(f"written: {write_sensitivity(Path(args.out), args.sensitivity, points)}", file=sys.stderr)
     return 0
+
+
+def setting_of(run_dir: Path, key: str) -> Any:
+    """The value of config key ``key`` (dotted) a finished run was made with (its config.yaml)."""
+    import yaml
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from metanav.evaluation.rundir import CONFIG_FILE
+
+    path = run_dir / CONFIG_FILE
+    try:
+        value = OmegaConf.select(OmegaConf.load(path), key, default=None)
+    except (OSError, ValueError, yaml.YAMLError, OmegaConfBaseException) as exc:
+        raise ValueError(f"{path}: cannot read the run's settings ({exc})") from None
+    if value is None:
+        raise ValueError(f"{path} has no setting {key}: --sensitivity needs runs that all record it")
+    return value
+
+
+def sensitivity_points(param: str, dirs: list[Path]) -> list[tuple[Any, Path]]:
+    """(value of the setting, run folder) per run, in value order; two runs with one value are
+    refused (which would the curve show?)."""
+    from metanav.evaluation.experiments import sweep_key
+
+    key = sweep_key(param)
+    points = [(setting_of(d, key), d) for d in dirs]
+    values = [v for v, _ in points]
+    if len({json.dumps(v) for v in values}) < len(values):
+        raise ValueError(f"two runs share a value of {key} ({', '.join(map(str, values))}): give one run per value")
+    numeric = all(isinstance(v, (int, float)) for v in values)
+    return sorted(points, key=lambda vd: vd[0] if numeric else str(vd[0]))
+
+
+def write_sensitivity(out: Path, param: str, points: list[tuple[Any, Path]]) -> Path:
+    """``sensitivity_<param>.png`` in ``out``: SR/SPL with CIs against the setting, one point per run."""
+    from metanav.evaluation.report import load_summary
+    from metanav.viz.plots import plot_sensitivity
+
+    out.mkdir(parents=True, exist_ok=True)
+    return plot_sensitivity(param, [v for v, _ in points], [load_summary(d) for _, d in points],
+                            out / f"sensitivity_{param}.png")
 
 
 def check_compare_out(out: Path) -> None:
