@@ -229,6 +229,8 @@ def test_compare_plots_sensitivity_from_one_run_per_value(capsys, tmp_path):
     assert rc == 2 and "share a value of planner.replan_interval" in err
     rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "replan_interval")
     assert rc == 2 and "give --out" in err
+    rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "perception.ignore_categories", "--out", str(tmp_path / "cmp5"))
+    assert rc == 2 and "not one value" in err
     rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "no_such_knob", "--out", str(tmp_path / "cmp3"))
     assert rc == 2 and "unknown sweep parameter 'no_such_knob'" in err
     (tmp_path / "replan_5" / "config.yaml").write_text("planner: [unclosed\n")

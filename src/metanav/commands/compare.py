@@ -202,6 +202,8 @@ def setting_of(run_dir: Path, key: str) -> Any:
         raise ValueError(f"{path}: cannot read the run's settings ({exc})") from None
     if value is None:
         raise ValueError(f"{path} has no setting {key}: --sensitivity needs runs that all record it")
+    if not isinstance(value, (bool, int, float, str)):
+        raise ValueError(f"{key} in {path} is a list or group of settings, not one value: name a single setting")
     return value
 
 
