@@ -12,10 +12,10 @@ import json
 import numpy as np
 import pytest
 
+from metanav.evaluation.summary import fallback_warning
 from metanav.reasoning import openai_backend as ob
 from metanav.reasoning.base import FrontierScoringRequest, ReasoningError, ReflectionRequest, SummaryRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.evaluation.summary import fallback_warning
 from metanav.reasoning.health import run_preflight
 from metanav.reasoning.openai_backend import OpenAIBackend
 from metanav.reasoning.parsing import parse_reflection

@@ -203,7 +203,8 @@ def setting_of(run_dir: Path, key: str) -> Any:
     if value is None:
         raise ValueError(f"{path} has no setting {key}: --sensitivity needs runs that all record it")
     if not isinstance(value, (bool, int, float, str)):
-        raise ValueError(f"{key} in {path} is a list or group of settings, not one value: name a single setting")
+        raise ValueError(  # noqa: TRY004 - bad input from a file: the CLI prints a ValueError as one line
+            f"{key} in {path} is a list or group of settings, not one value: name a single setting")
     return value
 
 
