@@ -221,9 +221,11 @@ def test_compare_plots_sensitivity_from_one_run_per_value(capsys, tmp_path):
     rc, _, err = _run(capsys, "compare", *runs, "--sensitivity", "replan_interval", "--out", str(tmp_path / "cmp"))
     assert rc == 0, err
     assert (tmp_path / "cmp" / "sensitivity_replan_interval.png").stat().st_size > 0
-    from metanav.commands.compare import setting_of
+    from metanav.commands.compare import sensitivity_points, setting_of
 
     assert [setting_of(tmp_path / f"replan_{n}", "planner.replan_interval") for n in (1, 3, 5)] == [1, 3, 5]
+    points = sensitivity_points("replan_interval", [tmp_path / f"replan_{n}" for n in (3, 1, 5)])
+    assert [(v, d.name) for v, d in points] == [(1, "replan_1"), (3, "replan_3"), (5, "replan_5")]
     rc, _, err = _run(capsys, "compare", runs[0], runs[0], "--allow-mismatch", "--sensitivity", "replan_interval",
                       "--out", str(tmp_path / "cmp2"))
     assert rc == 2 and "share a value of planner.replan_interval" in err
