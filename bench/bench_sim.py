@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import math
 import os
 import resource
 import subprocess
@@ -34,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from metanav.config import load_config
-from metanav.envs.embedded import EmbeddedEnv
+from metanav.envs.embedded import EmbeddedEnv, view_offsets_deg
 from metanav.geometry import camera_to_world, quat_from_yaw
 from metanav.sim.episodes import make_episodes
 from metanav.sim.house import generate_house
@@ -203,7 +204,9 @@ def ray_cast_floor(cfg, houses: list, poses_per_house: int = 20) -> None:
     the default preset) on one thread — the share each of 2 workers gets on 2 cores — over random
     navigable poses. Every step casts new rays, so no change that keeps the images can skip it: it
     is a floor under a step's cost and under a table's wall time (per 100,000 steps, on all cores)."""
-    sensor, views = cfg.sensor, 3
+    sensor = cfg.sensor
+    offsets = [math.radians(d) for d in view_offsets_deg(int(sensor.views_per_step), float(sensor.view_spacing_deg))]
+    views = len(offsets)
     k = CameraIntrinsics.from_hfov(int(sensor.width), int(sensor.height), float(sensor.hfov_deg))
     set_ray_cast_threads(1)
     rng = np.random.default_rng(0)
@@ -215,8 +218,8 @@ def ray_cast_floor(cfg, houses: list, poses_per_house: int = 20) -> None:
             for _ in range(poses_per_house):
                 p, yaw = points[rng.integers(len(points))], rng.uniform(0.0, 2.0 * np.pi)
                 rays = np.concatenate([
-                    camera_rays(camera_to_world(p, quat_from_yaw(yaw + j * 2.0 * np.pi / views), float(sensor.height_m),
-                                                float(sensor.tilt_deg)), k).reshape(-1, 6) for j in range(views)])
+                    camera_rays(camera_to_world(p, quat_from_yaw(yaw + off), float(sensor.height_m), float(sensor.tilt_deg)),
+                                k).reshape(-1, 6) for off in offsets])
                 c = time.process_time()
                 renderer.cast(rays)
                 cpu_ms.append((time.process_time() - c) * 1000.0)
