@@ -207,9 +207,10 @@ def _print_library_floor(now: dict, ref: dict) -> None:
     for label, ms in calls.items():
         print(f"    {label:36s} {ms:7.1f}")
     together, third = sum(calls.values()), ref["wall_ms"]["total"] / 3.0
-    verdict = "more than" if together > third else "within"
-    print(f"    {'together':36s} {together:7.1f}   {verdict} a third of the reference's whole step ({third:.1f} ms):"
-          f" a 3× cheaper step with equal records {'cannot fit around them' if together > third else 'is not ruled out by them'}")
+    verdict = ("more than a third of the reference's whole step ({:.1f} ms): a 3× cheaper step with equal records cannot"
+               " fit around them" if together > third else
+               "within a third of the reference's whole step ({:.1f} ms): they do not rule out a 3× cheaper step")
+    print(f"    {'together':36s} {together:7.1f}   {verdict.format(third)}")
 
 
 def _child_workers(args: argparse.Namespace) -> None:
