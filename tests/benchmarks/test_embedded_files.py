@@ -1,4 +1,4 @@
-"""Files the embedded benchmark writes (team SIM, real formats) load through the same loaders.
+"""Files the embedded benchmark writes (``metanav.sim.episodes``, real formats) load through the same loaders.
 
 Also the folder conventions those files use: a content folder not named after its split (the split
 comes from the split file inside), and an A-EQA folder holding one ``aeqa_questions*.json.gz``.

@@ -10,7 +10,7 @@ Sources, as published:
   HM3D folder (``"00826-BFRyYbPCCPE"``), a start ``position`` and ``rotation`` in **(w, x, y, z)**
   order (3D-Mem builds ``quaternion.quaternion(*rotation)``), ``object_id`` and ``class``.
 
-Embedded episodes (team SIM) use 3D-Mem's shape plus two optional fields: ``scene_id`` (an
+Embedded episodes (``metanav.sim.episodes``) use 3D-Mem's shape plus two optional fields: ``scene_id`` (an
 ``"embedded/seed-00042"`` id) and ``reference_path_length`` (metres, for LLM-SPL). The real files lack
 the latter, so their ``Episode.reference_path_length`` is ``None`` unless ``path_lengths`` gives it.
 

@@ -4,8 +4,8 @@ Registry (``PerceptionConfig.backend``):
 
 * ``"gt"`` — :class:`metanav.perception.gt.GroundTruthPerception`: the semantic sensor's instance ids
   plus the category table, with optional seeded noise (misses, confusions, confidence jitter).
-* ``"yolo-world-sam"`` — ``metanav.perception.yolo_world_sam.YoloWorldSamPerception`` (team BENCH's
-  file), imported only when asked for, so ``ultralytics`` stays an optional extra.
+* ``"yolo-world-sam"`` — ``metanav.perception.yolo_world_sam.YoloWorldSamPerception``,
+  imported only when asked for, so ``ultralytics`` stays an optional extra.
 
 ``build_perception(config, sensor_categories, vocabulary)`` builds the configured one;
 ``register_backend`` adds more. The two inputs are different channels: ``sensor_categories`` is the

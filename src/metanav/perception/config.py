@@ -20,7 +20,7 @@ class PerceptionConfig:
     min_mask_fraction: float = 0.0005
     # Categories that are structure, not objects (the map gets them from depth, not as objects).
     ignore_categories: list[str] = field(default_factory=lambda: ["wall", "floor", "ceiling"])
-    # --- yolo-world-sam backend (team BENCH's perception/yolo_world_sam.py) ----------------------
+    # --- yolo-world-sam backend (perception/yolo_world_sam.py) ------------------------------------
     yolo_world_weights: str = ""  # path of the YOLO-World weights file (e.g. yolov8x-worldv2.pt)
     sam_weights: str = ""  # path of the SAM weights file (e.g. sam_l.pt)
     # The benchmark vocabulary: YOLO-World's classes and the gt backend's confusion candidates. [] = the

@@ -1,7 +1,7 @@
 """Episodes for the embedded houses, written in the real benchmarks' file formats.
 
 The generator produces exactly what the real releases contain (DESIGN §3), so one loader code path
-(team BENCH's ``metanav.benchmarks``) turns both into :class:`~metanav.types.Episode`:
+(the loaders in ``metanav.benchmarks``) turns both into :class:`~metanav.types.Episode`:
 
 * **GOAT-Bench** content file ``{"episodes": [...], "goals": {...}}``: 5–10 tasks per episode mixing
   ``[category, "object", null]``, ``[category, "description", object_id]`` and
@@ -361,7 +361,7 @@ def generate_house_data(benchmark: str, house_seed: int, num_episodes: int, conf
 
 
 def parse_house_data(benchmark: str, data: Any, source: str) -> list[Episode]:
-    """Through team BENCH's parsers — the same code path as the real files."""
+    """Through the parsers of ``metanav.benchmarks`` — the same code path as the real files."""
     bench = canonical_benchmark(benchmark)
     if bench == "goat":
         return parse_goat_content(data, source)
