@@ -9,12 +9,33 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
 
 def _round_list(values: Any, digits: int = 3) -> list:
-    return [round(float(v), digits) for v in values]
+    """Numbers rounded to ``digits``; a value that is not a finite number becomes None (JSON has no NaN)."""
+    out: list[float | None] = []
+    for v in values if isinstance(values, Iterable) else ():
+        try:
+            number = float(v)
+        except (TypeError, ValueError):
+            number = math.nan
+        out.append(round(number, digits) if math.isfinite(number) else None)
+    return out
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float (NaN, ±inf) replaced by None, so a record always fits
+    in a JSON line: one NaN from a broken pose or model answer must not lose the episode."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 @dataclass
@@ -93,7 +114,7 @@ class SubtaskRecord:
             value = data[key]
             if value is not None and not math.isfinite(value):
                 data[key] = None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-        return data
+        return _json_safe(data)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SubtaskRecord:

@@ -64,6 +64,14 @@ def plan_rgb(plan: np.ndarray) -> np.ndarray:
     return np.stack([g, g, g], axis=-1)
 
 
+def _finite(values: Any) -> bool:
+    """Whether ``values`` are numbers, all finite (a mark at NaN or None cannot be placed)."""
+    try:
+        return bool(np.all(np.isfinite(np.asarray(values, dtype=np.float64))))
+    except (TypeError, ValueError):
+        return False
+
+
 def category_color(category: str) -> tuple[float, float, float]:
     """A stable colour per category (hash → hue)."""
     import colorsys
@@ -72,14 +80,40 @@ def category_color(category: str) -> tuple[float, float, float]:
     return colorsys.hsv_to_rgb(h, 0.75, 0.85)
 
 
-def _trajectory(records: Sequence[Any]) -> tuple[np.ndarray, list[int]]:
-    points: list[list[float]] = []
-    starts: list[int] = []
+def finite_points(points: Any) -> np.ndarray:
+    """(N, 3) float array of the points of ``points`` that are three finite numbers; the rest (NaN,
+    None, a short or malformed entry) are dropped, since no picture can place them."""
+    kept: list[list[float]] = []
+    for p in points if points is not None else ():
+        try:
+            xyz = [float(v) for v in p]
+        except (TypeError, ValueError):
+            continue
+        if len(xyz) >= 3 and all(np.isfinite(xyz[:3])):
+            kept.append(xyz[:3])
+    return np.asarray(kept, dtype=np.float64).reshape(-1, 3)
+
+
+def chain_trajectory(records: Sequence[Any]) -> tuple[np.ndarray, list[int | None]]:
+    """The episode's path as one (N, 3) array, and where in it each subtask starts.
+
+    GOAT subtasks chain: a later subtask's trajectory begins where the previous one ended, so its
+    first point is that previous end and is not repeated. A subtask that made no step (its goal was
+    already reached where the last one stopped) therefore adds no point and starts at the path's
+    last point. The start is ``None`` only while the path is still empty (nothing to mark)."""
+    points: list[np.ndarray] = []
+    count = 0
+    starts: list[int | None] = []
     for rec in records:
-        starts.append(len(points))
-        traj = rec.trajectory if points == [] else rec.trajectory[1:]
-        points.extend(traj)
-    return np.asarray(points, dtype=np.float64).reshape(-1, 3), starts
+        traj = finite_points(getattr(rec, "trajectory", None))
+        if count == 0:
+            starts.append(0 if len(traj) else None)
+        else:
+            starts.append(count - 1)
+            traj = traj[1:]
+        points.append(traj)
+        count += len(traj)
+    return (np.concatenate(points) if points else np.zeros((0, 3))), starts
 
 
 @dataclass
@@ -129,7 +163,7 @@ def place_labels(ax: Any, labels: Sequence[Label]) -> int:
     return skipped
 
 
-def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: list[int]) -> list[Label]:
+def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: Sequence[int | None]) -> list[Label]:
     if len(points) >= 2:
         xz = points[:, [0, 2]]
         segs = np.stack([xz[:-1], xz[1:]], axis=1)
@@ -143,17 +177,21 @@ def _draw_trajectory(ax: Any, fig: Figure, points: np.ndarray, starts: list[int]
         ax.plot(points[-1, 0], points[-1, 2], "s", color="#ffbf00", ms=8, mec="k", zorder=7, label="end")
     labels = [Label(float(points[0, 0]), float(points[0, 2]), "start", "#1a6e1a", 1)] if len(points) else []
     for k, s in enumerate(starts[1:], start=2):
+        if s is None:
+            continue
         ax.plot(points[s, 0], points[s, 2], "o", color="white", ms=6, mec="k", zorder=7)
         labels.append(Label(float(points[s, 0]), float(points[s, 2]), f"subtask {k} starts", "#000000", 2))
     return labels
 
 
 def _draw_map(ax: Any, snapshot: MapSnapshot | None, floor_plan: FloorPlan | None) -> None:
-    if floor_plan is not None:
+    if floor_plan is not None and _finite(_extent(np.asarray(floor_plan[0]).shape, floor_plan[1], floor_plan[2])):
         img, origin, res = floor_plan
         ax.imshow(plan_rgb(img), extent=_extent(np.asarray(img).shape, origin, res), interpolation="nearest", zorder=0)
     if snapshot is not None and snapshot.occupancy is not None and np.asarray(snapshot.occupancy).size:
         occ = np.asarray(snapshot.occupancy)
+        if not _finite(_extent(occ.shape, snapshot.origin_xz, snapshot.resolution_m)):
+            return
         ax.imshow(occupancy_rgba(occ, floor_plan is not None), extent=_extent(occ.shape, snapshot.origin_xz, snapshot.resolution_m), interpolation="nearest", zorder=1)
 
 
@@ -164,7 +202,9 @@ def _draw_frontiers_objects(ax: Any, snapshot: MapSnapshot | None) -> list[Label
         return []
     labels: list[Label] = []
     for f in snapshot.frontiers:
-        lo, hi = np.asarray(f.extent_min), np.asarray(f.extent_max)
+        lo, hi = np.asarray(f.extent_min, dtype=np.float64), np.asarray(f.extent_max, dtype=np.float64)
+        if not (_finite(f.centroid) and _finite(lo) and _finite(hi)):
+            continue
         ax.add_patch(Rectangle((lo[0], lo[2]), max(hi[0] - lo[0], 0.1), max(hi[2] - lo[2], 0.1),
                                fill=False, ec="#ff7f0e", lw=1.2, zorder=3))
         ax.plot(f.centroid[0], f.centroid[2], "+", color="#ff7f0e", ms=7, zorder=3)
@@ -172,6 +212,8 @@ def _draw_frontiers_objects(ax: Any, snapshot: MapSnapshot | None) -> list[Label
     named: set[str] = set()
     for obj in snapshot.objects:
         c = obj.centroid
+        if not _finite(c):
+            continue
         ax.plot(c[0], c[2], "o", color=category_color(obj.category), ms=4.5, mec="k", mew=0.4, zorder=4)
         if obj.category not in named:
             named.add(obj.category)
@@ -183,23 +225,30 @@ def _draw_goals(ax: Any, episode: Episode, records: Sequence[Any]) -> list[Label
     labels: list[Label] = []
     for i, subtask in enumerate(episode.subtasks):
         for goal in subtask.goals:
-            p = np.asarray(goal.position)
+            p = np.asarray(goal.position, dtype=np.float64)
+            if not _finite(p):
+                continue
             ax.plot(p[0], p[2], "*", color="#d62728", ms=14, mec="k", mew=0.6, zorder=6)
             name = f"goal {i + 1}: {subtask.category}" if len(episode.subtasks) > 1 else f"goal: {subtask.category}"
             labels.append(Label(float(p[0]), float(p[2]), name, "#a4161a", 0, bold=True))
-            vps = np.asarray(goal.view_points, dtype=np.float64).reshape(-1, 3)
+            vps = finite_points(goal.view_points)
             if len(vps):
                 ax.plot(vps[:, 0], vps[:, 2], ".", color="#d62728", ms=2.5, alpha=0.6, zorder=2)
     return labels
 
 
 def _draw_reflections(ax: Any, records: Sequence[Any], snapshot: MapSnapshot | None) -> None:
-    frontier_at = {f.region_id: f.centroid for f in (snapshot.frontiers if snapshot else [])}
+    frontier_at = {f.region_id: f.centroid for f in (snapshot.frontiers if snapshot else []) if _finite(f.centroid)}
     for rec in records:
-        for p in rec.reflection_points:
+        for p in finite_points(rec.reflection_points):
             ax.plot(p[0], p[2], "^", color="#e377c2", ms=10, mec="k", zorder=8)
         for refl in rec.reflections:
-            for x, z, r in refl.get("avoid_regions", []):
+            if not isinstance(refl, dict):
+                continue
+            for region in refl.get("avoid_regions") or []:
+                if not (isinstance(region, (list, tuple)) and len(region) == 3 and _finite(region)):
+                    continue
+                x, z, r = (float(v) for v in region)
                 ax.add_patch(Circle((x, z), max(r, 0.2), color="#d62728", alpha=0.18, zorder=2))
                 ax.add_patch(Circle((x, z), max(r, 0.2), fill=False, ec="#d62728", ls="--", lw=1, zorder=2))
             for fid in refl.get("try_frontier_ids", []):
@@ -236,8 +285,9 @@ def _bounds(points: np.ndarray, snapshot: MapSnapshot | None, episode: Episode, 
     zs: list[float] = list(points[:, 2]) if len(points) else []
     for s in episode.subtasks:
         for g in s.goals:
-            xs.append(float(g.position[0]))
-            zs.append(float(g.position[2]))
+            if _finite(g.position):
+                xs.append(float(g.position[0]))
+                zs.append(float(g.position[2]))
     grids = []
     if floor_plan is not None:
         grids.append((np.asarray(floor_plan[0]).shape, floor_plan[1], floor_plan[2]))
@@ -245,6 +295,8 @@ def _bounds(points: np.ndarray, snapshot: MapSnapshot | None, episode: Episode, 
         grids.append((np.asarray(snapshot.occupancy).shape, snapshot.origin_xz, snapshot.resolution_m))
     for shape, origin, res in grids:
         e = _extent(shape, origin, res)
+        if not _finite(e):
+            continue
         xs += [e[0], e[1]]
         zs += [e[3], e[2]]
     if not xs:
@@ -263,7 +315,7 @@ def draw_episode_map(
     """Write the top-down PNG of one episode (all its subtasks) to ``path``."""
     if not records:
         raise ValueError(f"no records to draw for episode {episode.episode_id!r}")
-    points, starts = _trajectory(records)
+    points, starts = chain_trajectory(records)
     fig = Figure(figsize=(9.0, 6.4))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)

@@ -18,7 +18,7 @@ from matplotlib import colormaps
 from PIL import Image, ImageDraw, ImageFont
 
 from metanav.viz import files
-from metanav.viz.topdown import FloorPlan, occupancy_rgba, plan_rgb
+from metanav.viz.topdown import FloorPlan, finite_points, occupancy_rgba, plan_rgb
 
 PANEL = 320  # pixels per panel side: the map's labels and the view stay readable at 100 %
 MAX_FRAMES = 150
@@ -62,7 +62,7 @@ class EpisodeRecorder:
     """Collects per-step views and map states; :meth:`write` renders them into a GIF."""
 
     def __init__(self, goal_points_by_subtask: Sequence[Sequence[np.ndarray]] = ()) -> None:
-        self.goals = [np.asarray(g, dtype=np.float64).reshape(-1, 3) for g in goal_points_by_subtask]
+        self.goals = [finite_points(g) for g in goal_points_by_subtask]
         self.frames: list[dict[str, Any]] = []
         self._reflections = 0
         self._reflected_at: list[np.ndarray] = []
@@ -75,8 +75,9 @@ class EpisodeRecorder:
         rgb = None if view is None else _thumb(view.rgb)
         snap = agent.snapshot()
         fired = len(agent.report().reflections)
+        here = np.asarray(trajectory[-1], dtype=np.float64).copy() if len(trajectory) else np.full(3, np.nan)
         if fired > self._reflections:  # reflection fired at this step (paper §3.4)
-            self._reflected_at.append(np.asarray(trajectory[-1], dtype=np.float64).copy())
+            self._reflected_at.append(here)
         self._reflections = fired
         occ = None if snap.occupancy is None else np.array(snap.occupancy, dtype=np.int8, copy=True)
         self.frames.append({
@@ -86,7 +87,7 @@ class EpisodeRecorder:
             "origin": tuple(snap.origin_xz),
             "res": float(snap.resolution_m),
             "frontiers": [(float(f.centroid[0]), float(f.centroid[2])) for f in snap.frontiers],
-            "position": np.asarray(trajectory[-1], dtype=np.float64).copy(),
+            "position": here,
             "reflections": len(self._reflected_at),
         })
 
@@ -94,20 +95,27 @@ class EpisodeRecorder:
         xs: list[float] = []
         zs: list[float] = []
         for fr in self.frames:
-            xs.append(fr["position"][0])
-            zs.append(fr["position"][2])
+            if np.all(np.isfinite(fr["position"])):
+                xs.append(fr["position"][0])
+                zs.append(fr["position"][2])
             if fr["occupancy"] is not None:
                 h, w = fr["occupancy"].shape
-                xs += [fr["origin"][0], fr["origin"][0] + w * fr["res"]]
-                zs += [fr["origin"][1], fr["origin"][1] + h * fr["res"]]
+                corners = [fr["origin"][0], fr["origin"][0] + w * fr["res"], fr["origin"][1], fr["origin"][1] + h * fr["res"]]
+                if np.all(np.isfinite(corners)):
+                    xs += corners[:2]
+                    zs += corners[2:]
         for g in self.goals:
             xs += list(g[:, 0])
             zs += list(g[:, 2])
         if floor_plan is not None:
             img, origin, res = floor_plan
             h, w = np.asarray(img).shape[:2]
-            xs += [origin[0], origin[0] + w * res]
-            zs += [origin[1], origin[1] + h * res]
+            corners = [origin[0], origin[0] + w * res, origin[1], origin[1] + h * res]
+            if np.all(np.isfinite(corners)):
+                xs += corners[:2]
+                zs += corners[2:]
+        if not xs:  # nothing placeable (every position NaN): an empty 2 m square
+            xs, zs = [-1.0, 1.0], [-1.0, 1.0]
         pad = 0.5
         x0, x1, z0, z1 = min(xs) - pad, max(xs) + pad, min(zs) - pad, max(zs) + pad
         side = max(x1 - x0, z1 - z0)
@@ -213,18 +221,25 @@ class EpisodeRecorder:
                 cx, cy = px(p[0], p[2])
                 draw.ellipse([cx - 3, cy - 3, cx + 3, cy + 3], fill=colour)
         for x, z in fr["frontiers"]:
+            if not np.isfinite([x, z]).all():
+                continue
             cx, cy = px(x, z)
             draw.line([cx - 4, cy, cx + 4, cy], fill=(255, 127, 14), width=2)
             draw.line([cx, cy - 4, cx, cy + 4], fill=(255, 127, 14), width=2)
         pts = [self.frames[j]["position"] for j in range(k + 1)]
         for j in range(1, len(pts)):
+            if not (np.isfinite(pts[j - 1]).all() and np.isfinite(pts[j]).all()):
+                continue
             c = tuple(int(255 * v) for v in cmap(j / max(len(self.frames), 2))[:3])
             draw.line([px(pts[j - 1][0], pts[j - 1][2]), px(pts[j][0], pts[j][2])], fill=c, width=3)
         for p in self._reflected_at[: fr["reflections"]]:
+            if not np.isfinite(p).all():
+                continue
             cx, cy = px(p[0], p[2])
             draw.polygon([(cx, cy - 6), (cx - 5, cy + 4), (cx + 5, cy + 4)], fill=(227, 119, 194), outline=(0, 0, 0))
-        cx, cy = px(pts[-1][0], pts[-1][2])
-        draw.ellipse([cx - 5, cy - 5, cx + 5, cy + 5], fill=(255, 191, 0), outline=(0, 0, 0))
+        if np.isfinite(pts[-1]).all():
+            cx, cy = px(pts[-1][0], pts[-1][2])
+            draw.ellipse([cx - 5, cy - 5, cx + 5, cy + 5], fill=(255, 191, 0), outline=(0, 0, 0))
         return np.asarray(img)
 
 

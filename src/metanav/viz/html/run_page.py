@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from metanav.evaluation import rundir
+from metanav.evaluation.optional_outputs import failure_lines
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.wording import plural
 from metanav.viz import files
@@ -95,10 +96,12 @@ def _finite(value: Any) -> float | None:
 
 
 def _xz(points: Iterable[Sequence[float]]) -> list[list[float]]:
+    """(x, z) of every point that has three finite coordinates, to 1 cm (the page draws nothing else)."""
     out = []
     for p in points:
-        if len(p) >= 3:
-            out.append([round(float(p[0]), 2), round(float(p[2]), 2)])
+        xyz = [_finite(v) for v in p[:3]] if p is not None and len(p) >= 3 else [None]
+        if None not in xyz:
+            out.append([round(xyz[0], 2), round(xyz[2], 2)])
     return out
 
 
@@ -316,6 +319,7 @@ def write_run_page(
             f"{len(missing_maps)} of {plural(episodes, 'episode')} have no map picture (eval.pictures=N draws "
             f"the first N), e.g. {missing_maps[0]}"
         )
+    notices += [f"not written: {line}" for line in failure_lines(summary)]
     is_eqa = data["benchmark"] == "eqa"
     title = f"{str(summary.get('benchmark', data['benchmark'])).upper()} — {summary.get('agent', 'run')}"
     html = render_page(
