@@ -142,6 +142,7 @@ class StandInAgent:
     give_up_after: int | None = None
     answer: str = "blue"
     sleep_s: float = 0.0
+    corrupt_map: bool = False  # snapshot() gives an occupancy grid no drawer can read (strings)
     _target: np.ndarray = field(default_factory=lambda: np.zeros(3))
     _report: AgentReport = field(default_factory=AgentReport)
     _visited: list = field(default_factory=list)
@@ -199,6 +200,8 @@ class StandInAgent:
             c, r = int(p[0] / RES), int(p[2] / RES)
             occ[max(r - 6, 0): r + 6, max(c - 6, 0): c + 6] = 0
         occ[:, 0] = 1
+        if self.corrupt_map:
+            occ = np.array([["corrupt", "grid"]], dtype=object)
         f = FrontierRegion(region_id=1, centroid=np.array([5.0, 0.0, 5.0]), extent_min=np.array([4.5, 0.0, 4.5]),
                            extent_max=np.array([5.5, 0.0, 5.5]), num_voxels=10, approach_point=np.array([5.0, 0.0, 5.0]))
         o = MapObject(object_id=1, category="chair", confidence=0.9, centroid=np.array([2.0, 0.4, 7.0]),
@@ -231,6 +234,7 @@ class FakeFactory:
     detour: tuple[float, float] | None = None
     give_up_after: int | None = None
     sleep_s: float = 0.0
+    corrupt_map: bool = False
 
     def make_env(self, config):
         return FakeEnv(config.sensor.max_step_m)
@@ -239,4 +243,5 @@ class FakeFactory:
         return FakeBackend()
 
     def make_agent(self, config, env, backend, seed):
-        return StandInAgent(detour=self.detour, give_up_after=self.give_up_after, sleep_s=self.sleep_s)
+        return StandInAgent(detour=self.detour, give_up_after=self.give_up_after, sleep_s=self.sleep_s,
+                            corrupt_map=self.corrupt_map)

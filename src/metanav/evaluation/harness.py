@@ -12,8 +12,9 @@
    actors — each worker building its own environment and reasoning backend and a
    fresh agent per episode, seeded from ``(eval.seed, episode index)`` so results do not depend on
    which worker ran what;
-4. appends each episode's records as it finishes, then writes ``summary.json``, ``report.md`` and
-   the plots.
+4. has each worker append an episode's records to ``episodes.jsonl`` as soon as it finishes, before
+   drawing its pictures (a failing picture is recorded in ``output_failures.jsonl``, never fatal:
+   ``metanav.evaluation.optional_outputs``), then writes ``summary.json``, ``report.md`` and the plots.
 """
 
 from __future__ import annotations
@@ -30,8 +31,9 @@ import numpy as np
 
 from metanav.config import ConfigError, MetaNavConfig
 from metanav.envs.config import check_motion
-from metanav.evaluation import rundir
+from metanav.evaluation import optional_outputs, rundir
 from metanav.evaluation import workers as worker_setup
+from metanav.evaluation.optional_outputs import OutputGuard
 from metanav.evaluation.protocols import check_protocol
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.runner import JudgeFn, episode_key, goal_points, run_episode
@@ -185,6 +187,24 @@ class DefaultFactory:
         return build_agent(config, perception, backend)
 
 
+class GuardedRecorder:
+    """The video recorder as the runner's step observer, behind the episode's :class:`OutputGuard`:
+    a frame that cannot be recorded ends the video (recorded as a failure), never the episode."""
+
+    def __init__(self, recorder: Any, guard: OutputGuard) -> None:
+        self.recorder = recorder
+        self.guard = guard
+        self.broken = False
+
+    def on_step(self, subtask_index: int, observations: list[Any], agent: Any, trajectory: list[np.ndarray]) -> None:
+        if self.broken:
+            return
+        failures = len(self.guard.failures)
+        self.guard.attempt("episode video (a step's frame)", self.recorder.on_step, subtask_index, observations,
+                           agent, trajectory)
+        self.broken = len(self.guard.failures) > failures
+
+
 def backend_judge(backend: Any) -> JudgeFn | None:
     """The backend's ``judge`` call as the runner's judge function (None if it has none)."""
     if backend is None or not hasattr(backend, "judge"):
@@ -227,41 +247,58 @@ class EpisodeWorker:
         self.code_version = code_fingerprint()
 
     def run(self, index: int, episode: Episode) -> list[dict[str, Any]]:
-        """Run one episode, draw its pictures, return its records as JSON-ready dicts."""
+        """Run one episode, append its records to the run's log, then draw its pictures; return the
+        records as JSON-ready dicts.
+
+        Records first: they are flushed to ``episodes.jsonl`` before any picture is drawn, and every
+        picture goes through an :class:`OutputGuard`, so a drawer that fails (or a worker killed while
+        drawing) costs a picture, never an episode."""
         seed = _seed_everything(self.config.eval.seed, index)
         self.env.load_episode(episode)
         agent = self.factory.make_agent(self.config, self.env, self.backend, seed)
         ecfg = self.config.eval
-        observer = None
+        guard = OutputGuard(index, episode_key(episode))
+        recorder = None
         from metanav.viz.video import video_wanted
 
         if video_wanted(ecfg.videos, index):
             from metanav.viz.video import EpisodeRecorder
 
-            observer = EpisodeRecorder(goal_points_by_subtask=[goal_points(s) for s in episode.subtasks])
+            recorder = GuardedRecorder(
+                EpisodeRecorder(goal_points_by_subtask=[goal_points(s) for s in episode.subtasks]), guard
+            )
         records = run_episode(
-            self.env, agent, episode, self.config, episode_index=index, judge=self.judge, observer=observer
+            self.env, agent, episode, self.config, episode_index=index, judge=self.judge, observer=recorder
         )
-        if ecfg.pictures < 0 or index < ecfg.pictures:
-            self._pictures(index, episode, records, agent, observer)
         for rec in records:
             rec.code_version = self.code_version
+        rundir.append_episode_to(self.out_dir / rundir.EPISODES_FILE, records)
+        if ecfg.pictures < 0 or index < ecfg.pictures:
+            self._pictures(guard, index, episode, records, agent, recorder)
+        optional_outputs.append_failures(self.out_dir, guard.failures)
         return [r.to_dict() for r in records]
 
-    def _pictures(self, index: int, episode: Episode, records: list[SubtaskRecord], agent: Any, observer: Any) -> None:
+    def _pictures(
+        self, guard: OutputGuard, index: int, episode: Episode, records: list[SubtaskRecord], agent: Any,
+        recorder: GuardedRecorder | None,
+    ) -> None:
+        """The episode's map, goal pictures and video, each on its own: one failing skips only itself."""
         from metanav.viz.topdown import draw_episode_map, episode_stem
-
-        folder = self.out_dir / rundir.PICTURES_DIR
-        folder.mkdir(parents=True, exist_ok=True)
-        stem = episode_stem(index, episode)
-        floor = getattr(self.env, "floor_plan", None)
-        plan = floor() if callable(floor) else None
-        draw_episode_map(folder / f"{stem}_map.png", episode, records, agent.snapshot(), floor_plan=plan)
         from metanav.viz.video import write_episode_video, write_goal_images
 
-        write_goal_images(folder, stem, self.env, episode)
-        if observer is not None:
-            write_episode_video(folder, stem, observer, [r.instruction for r in records], plan)
+        folder = self.out_dir / rundir.PICTURES_DIR
+        guard.attempt("pictures folder", folder.mkdir, parents=True, exist_ok=True)
+        if not folder.is_dir():
+            return
+        stem = episode_stem(index, episode)
+        floor = getattr(self.env, "floor_plan", None)
+        plan = guard.attempt("floor plan", floor) if callable(floor) else None
+        guard.attempt("episode map", lambda: draw_episode_map(
+            folder / f"{stem}_map.png", episode, records, agent.snapshot(), floor_plan=plan))
+        guard.attempt("goal images", write_goal_images, folder, stem, self.env, episode)
+        if recorder is not None and not recorder.broken:
+            guard.attempt("episode video", write_episode_video, folder, stem, recorder.recorder,
+                          [r.instruction for r in records], plan)
 
     def close(self) -> None:
         for thing in (self.env, self.backend, self.judge_backend):
@@ -426,13 +463,11 @@ def run_evaluation(
     pending = [(i, ep) for i, ep in enumerate(episode_list) if episode_key(ep) not in finished]
     progress = Progress(len(episode_list), list(finished.values()), enabled=bool(config.eval.progress))
     try:
-        if pending:
-            with open(log_path, "a", encoding="utf-8") as fh:
-                for dicts in _executor(config)(config, str(out), factory, pending):
-                    recs = [SubtaskRecord.from_dict(d) for d in dicts]
-                    rundir.append_episode(fh, recs)
-                    finished[recs[0].episode_key] = recs
-                    progress.update(recs)
+        # each worker appends its episode to the log itself, before drawing its pictures
+        for dicts in _executor(config)(config, str(out), factory, pending) if pending else ():
+            recs = [SubtaskRecord.from_dict(d) for d in dicts]
+            finished[recs[0].episode_key] = recs
+            progress.update(recs)
     finally:
         progress.close()
         worker_setup.stop_fork_server()  # also when nothing was pending or the run failed early

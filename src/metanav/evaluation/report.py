@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from metanav.evaluation import failure_causes, rundir
+from metanav.evaluation import failure_causes, optional_outputs, rundir
+from metanav.evaluation.optional_outputs import OutputGuard
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.summary import CALL_KEYS, summarize
 from metanav.evaluation.wording import plural
@@ -109,6 +110,23 @@ def _version_warning(s: dict[str, Any]) -> list[str]:
         "Re-run into a fresh folder for a clean result."),
         "",
     ]
+
+
+# how many failed outputs report.md lists one by one (summary.json keeps them all)
+LISTED_OUTPUT_FAILURES = 20
+
+
+def _output_warnings(s: dict[str, Any]) -> list[str]:
+    lines = optional_outputs.failure_lines(s)
+    if not lines:
+        return []
+    out = ["## Warnings: outputs not written", "",
+           (f"{plural(len(lines), 'optional output')} failed and the run went on (every record is in "
+            f"`{rundir.EPISODES_FILE}`; `metanav view RUN --rebuild` redraws what it can):"), ""]
+    out += [f"- {line}" for line in lines[:LISTED_OUTPUT_FAILURES]]  # one line each (OutputFailure.describe)
+    if len(lines) > LISTED_OUTPUT_FAILURES:
+        out.append(f"- … and {len(lines) - LISTED_OUTPUT_FAILURES} more (summary.json `output_failures`)")
+    return out + [""]
 
 
 def conventions_line(s: dict[str, Any]) -> str:
@@ -213,6 +231,7 @@ def render_report(
         conventions_line(s),
         "",
         *_version_warning(s),
+        *_output_warnings(s),
         "## Headline",
         "",
         *_headline_table(s),
@@ -276,21 +295,28 @@ def write_outputs(
     summary = summarize(records, config, label)
     summary["episodes_code_version"] = episodes_version
     summary.update(extra or {})
-    rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)
+    episode_failures = optional_outputs.read_failures(out_dir)
+    summary["output_failures"] = optional_outputs.failure_dicts(episode_failures)
+    rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)  # the numbers first: the pictures below may fail
+    guard = OutputGuard()
     pictures: list[str] = []
     pics = out_dir / rundir.PICTURES_DIR
     pics.mkdir(exist_ok=True)
     if bool(getattr(config.eval, "plots", True)):
-        if summary["per_goal_type"] and summary["benchmark"] != "eqa":
-            plot_goal_types(summary, pics / "sr_spl_by_goal_type.png")
+        by_type = summary["per_goal_type"] and summary["benchmark"] != "eqa"
+        if by_type and guard.attempt("plot of SR/SPL by goal type", plot_goal_types, summary,
+                                     pics / "sr_spl_by_goal_type.png"):
             pictures.append(f"{rundir.PICTURES_DIR}/sr_spl_by_goal_type.png")
-        plot_calls({label: summary}, pics / "calls_per_episode.png")
-        pictures.append(f"{rundir.PICTURES_DIR}/calls_per_episode.png")
+        if guard.attempt("plot of calls per episode", plot_calls, {label: summary}, pics / "calls_per_episode.png"):
+            pictures.append(f"{rundir.PICTURES_DIR}/calls_per_episode.png")
     maps = sorted(p.name for p in pics.glob("*_map.png"))[:6]
     gifs = sorted(p.name for p in pics.glob("*.gif"))[:2]
     pictures += [f"{rundir.PICTURES_DIR}/{n}" for n in maps + gifs]
+    guard.attempt("run page (report.html)", write_run_page, out_dir, summary, records)
+    if guard.failures:
+        summary["output_failures"] = optional_outputs.failure_dicts(episode_failures + guard.failures)
+        rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)
     (out_dir / rundir.REPORT_FILE).write_text(render_report(summary, pictures, records), encoding="utf-8")
-    write_run_page(out_dir, summary, records)
     return summary
 
 

@@ -19,6 +19,7 @@ on a 30-episode folder appends episodes 30–99 (the episode lists are prefix-st
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 from collections.abc import Iterable
@@ -243,6 +244,20 @@ def append_episode(fh: Any, records: Iterable[SubtaskRecord]) -> None:
     fh.write(text)
     fh.flush()
     os.fsync(fh.fileno())
+
+
+def append_episode_to(path: Path, records: Iterable[SubtaskRecord]) -> None:
+    """:func:`append_episode` to the log at ``path`` under an exclusive lock.
+
+    Each worker appends its own episodes as soon as they finish, before it draws any picture of them
+    (a drawer that fails or a worker killed while drawing then loses nothing); the lock keeps two
+    workers' lines from interleaving."""
+    with open(path, "a", encoding="utf-8") as fh:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+        try:
+            append_episode(fh, records)
+        finally:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
 
 def write_json(path: Path, data: Any) -> None:
