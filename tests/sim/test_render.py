@@ -11,7 +11,8 @@ import pytest
 from metanav.geometry import camera_to_world, quat_from_yaw
 from metanav.sim.config import SimConfig
 from metanav.sim.goals import object_samples
-from metanav.sim.house import House, Room, _walls
+from metanav.sim.house import House, Room
+from metanav.sim.house.furnishing import _walls
 from metanav.sim.render import Renderer, camera_rays
 from metanav.types import CameraIntrinsics
 
