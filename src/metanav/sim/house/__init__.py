@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from metanav.sim.house.furnishing import (
+from metanav.sim.house.furnishing import generate_house
+from metanav.sim.house.model import (
     Box,
     Door,
     House,
     ObjectInstance,
     Room,
-    generate_house,
     scene_id_for_seed,
     seed_from_scene_id,
 )
