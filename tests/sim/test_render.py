@@ -12,7 +12,7 @@ from metanav.geometry import camera_to_world, quat_from_yaw
 from metanav.sim.config import SimConfig
 from metanav.sim.goals import object_samples
 from metanav.sim.house import House, Room
-from metanav.sim.house.furnishing import _walls
+from metanav.sim.house.openings import build_walls
 from metanav.sim.render import Renderer, camera_rays
 from metanav.types import CameraIntrinsics
 
@@ -22,7 +22,7 @@ def empty_room() -> tuple[House, Renderer]:
     """One 6 m × 5 m room, no furniture: every surface has a known plane."""
     cfg = SimConfig()
     rooms = [Room(0, "living room", "living room", 0.0, 0.0, 6.0, 5.0)]
-    house = House(0, cfg, rooms, [], _walls(cfg, rooms, []), [])
+    house = House(0, cfg, rooms, [], build_walls(cfg, rooms, []), [])
     return house, Renderer(house)
 
 
