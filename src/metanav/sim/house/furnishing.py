@@ -1,22 +1,7 @@
-"""Procedural, seeded one-floor houses: rooms joined by doors and hallways, walls, furniture.
-
-A house is built in three passes, each drawing from one ``numpy`` generator seeded by the house seed
-(so a seed always gives the same house):
-
-1. **Layout** — a hallway spine (plus a perpendicular branch in larger houses) with main rooms packed
-   along both sides, and small side rooms (closets, en-suite bathrooms) attached to main rooms so they
-   are reached only through them (dead ends whose contents are only visible from inside).
-2. **Doors and walls** — a door on every room/hallway boundary, extra doors between neighbouring rooms
-   (loops), some narrow; every rectangle edge becomes a wall of the configured thickness, collinear
-   edges are merged and door openings cut out (with a lintel above each door).
-3. **Objects** — per room, categories drawn from the vocabulary's room priors (occasionally one that
-   breaks them), placed against walls, free-standing, mounted on walls or on top of supports, with
-   companions (chairs around a table, nightstands beside a bed). Every instance has a colour, size
-   and material; nothing overlaps another object or blocks a doorway.
-4. **Passability** — where furniture would split a room and cut a door off, the floor object whose
-   removal reconnects it is taken out, so every door (hence every room) stays reachable.
-
-Coordinates follow :mod:`metanav.geometry`: y up, floor at y = 0, floor plane (x, z).
+"""Pass 3 of a house, the objects: per room, categories drawn from the vocabulary's room priors
+(occasionally one that breaks them), placed against walls, free-standing, mounted on walls or on top of
+supports, with companions (chairs around a table, nightstands beside a bed). Every instance has a
+colour, size and material; nothing overlaps another object or blocks a doorway.
 """
 
 from __future__ import annotations
@@ -27,11 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from metanav.sim.config import SimConfig
-from metanav.sim.house.layout import lay_out_rooms
-from metanav.sim.house.model import Box, Door, House, ObjectInstance, Room
-from metanav.sim.house.openings import build_walls, place_doors
-from metanav.sim.house.passability import ensure_passable
-from metanav.sim.vocabulary import CategorySpec, Vocabulary, load_vocabulary
+from metanav.sim.house.model import Box, Door, ObjectInstance, Room
+from metanav.sim.vocabulary import CategorySpec, Vocabulary
 
 DOOR_ZONE_DEPTH_M = 0.9  # no furniture within this of a door, on both sides
 # Height of the usable top of a support as a fraction of its height (default 1.0).
@@ -216,7 +198,10 @@ def _door_zones(cfg: SimConfig, doors: list[Door]) -> list[Box]:
 _ORDER = {"free": 0, "wall": 1, "mounted": 2, "surface": 3}
 
 
-def _furnish(rng: np.random.Generator, cfg: SimConfig, vocab: Vocabulary, rooms: list[Room], doors: list[Door]) -> list[ObjectInstance]:
+def furnish(rng: np.random.Generator, cfg: SimConfig, vocab: Vocabulary, rooms: list[Room], doors: list[Door]) -> list[ObjectInstance]:
+    """Objects of every room. Categories go in placement order (free-standing, against a wall, mounted,
+    on a surface: supports exist before what stands on them), larger footprints first; each instance
+    keeps clear of the others and of the door zones."""
     placer = _Placer(rng, cfg, vocab, rooms, _door_zones(cfg, doors))
     specs = sorted(vocab.categories.values(), key=lambda s: (_ORDER[s.placement], -s.size[0] * s.size[2]))
     for room in rooms:
@@ -248,18 +233,3 @@ def _place(placer: _Placer, spec: CategorySpec, room: Room) -> None:
     for name, mode, prob in spec.companions:
         if placer.rng.random() < prob:
             placer.companion(obj, name, mode)
-
-
-def generate_house(seed: int, config: SimConfig | None = None) -> House:
-    """The house of a seed: identical for identical (seed, config), different across seeds."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"house seed must be a non-negative integer, got {seed!r}")
-    cfg = config if config is not None else SimConfig()
-    vocab = load_vocabulary()
-    rng = np.random.default_rng([int(seed), 0x4855])
-    rooms = lay_out_rooms(rng, cfg, vocab)
-    doors = place_doors(rng, cfg, rooms)
-    walls = build_walls(cfg, rooms, doors)
-    objects = _furnish(rng, cfg, vocab, rooms, doors)
-    objects = ensure_passable(cfg, vocab, rooms, doors, walls, objects)
-    return House(int(seed), cfg, rooms, doors, walls, objects, vocab)
