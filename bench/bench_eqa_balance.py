@@ -32,7 +32,7 @@ def answer_class(template: str, answer: str) -> str:
 
 def blind_marks(items: list[dict], config) -> dict[str, list[float]]:
     """Template → LLM-Match of the offline answerer with an empty map, judged by another instance."""
-    from metanav.evaluation.metrics import llm_match_score
+    from metanav.evaluation.scoring.metrics import llm_match_score
     from metanav.reasoning import build_backend
     from metanav.reasoning.base import AnswerRequest, JudgeRequest
     from metanav.types import GoalType, Instruction

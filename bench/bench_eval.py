@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "evaluation"))
 
 from metanav.config import load_config
-from metanav.evaluation.harness import load_episodes, run_evaluation
+from metanav.evaluation.run.harness import load_episodes, run_evaluation
 
 VOLATILE = ("wall_s", "model_ms", "latency_ms")
 

@@ -24,7 +24,7 @@ from types import SimpleNamespace
 from typing import Any, ClassVar
 
 from metanav.config import load_config
-from metanav.evaluation.harness import DefaultFactory, run_evaluation
+from metanav.evaluation.run.harness import DefaultFactory, run_evaluation
 from metanav.reasoning.offline import OfflineBackend
 from metanav.reasoning.openai_backend import OpenAIBackend
 

@@ -19,9 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from metanav.evaluation import rundir
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.report import render_report
+from metanav.evaluation.run import rundir
+from metanav.evaluation.scoring.report import render_report
 from metanav.viz.html import PAGE_FILE, write_run_page
 from metanav.viz.html.run_page import read_records
 

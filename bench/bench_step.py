@@ -107,7 +107,7 @@ def _child_steps(args: argparse.Namespace) -> None:
     from metanav.agent.metanav import MetaNavAgent
     from metanav.config import load_config
     from metanav.envs.embedded import EmbeddedEnv
-    from metanav.evaluation.harness import load_episodes, run_evaluation
+    from metanav.evaluation.run.harness import load_episodes, run_evaluation
     from metanav.mapping.memory import SpatialMemory
     from metanav.planning.planner import FrontierPlanner
     from metanav.reasoning.offline import Embedder, OfflineBackend
@@ -216,11 +216,11 @@ def _print_library_floor(now: dict, ref: dict) -> None:
 def _child_workers(args: argparse.Namespace) -> None:
     if args.pin_threads:  # every pool of this in-process worker capped before the run imports more
         import metanav.sim.render  # noqa: F401  (so that its ray caster is capped too)
-        from metanav.evaluation.workers import pin_worker
+        from metanav.evaluation.run.workers import pin_worker
 
         pin_worker(args.pin_threads)
     from metanav.config import load_config
-    from metanav.evaluation.harness import run_evaluation
+    from metanav.evaluation.run.harness import run_evaluation
 
     length = [] if args.worker_length == "paper" else [
         f"agent.max_steps={args.worker_steps}", "sim.goat_min_subtasks=2", "sim.goat_max_subtasks=2"]
@@ -258,12 +258,12 @@ def _child_startup(args: argparse.Namespace) -> None:
     from contextlib import nullcontext
 
     from metanav.config import load_config
-    from metanav.evaluation import harness
+    from metanav.evaluation.run import harness
 
     cfg = load_config("fast", "metanav", ["eval.benchmark=goat", "eval.episodes=1", "eval.workers=2"])
     out = tempfile.mkdtemp(prefix="bench_startup_")
     try:  # this checkout: fork server + pinning + warm-up
-        from metanav.evaluation import workers as ws
+        from metanav.evaluation.run import workers as ws
 
         preload = ws.preload_modules("embedded", "offline")
         context = ws.pool_context(preload, 1)

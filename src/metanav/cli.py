@@ -56,7 +56,7 @@ def package_version() -> str:
 
 
 def _version_text() -> str:
-    from metanav.evaluation.version import code_fingerprint
+    from metanav.evaluation.run.version import code_fingerprint
 
     return f"metanav {package_version()} (code {code_fingerprint()}, Python {sys.version.split()[0]})"
 

@@ -7,7 +7,7 @@ import numpy as np
 from metanav.agent import build_agent
 from metanav.agent.blind import BlindAgent
 from metanav.config import load_config
-from metanav.evaluation.blind import blind_llm_match
+from metanav.evaluation.scoring.blind import blind_llm_match
 from metanav.reasoning.base import AnswerResult, JudgeResult
 from metanav.types import ActionKind, Episode, GoalType, Instruction, Pose, Subtask
 

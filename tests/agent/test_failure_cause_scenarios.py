@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from metanav.agent import build_agent
-from metanav.evaluation.failure_causes import CAUSES, tally
-from metanav.evaluation.runner import run_episode
+from metanav.evaluation.run.runner import run_episode
+from metanav.evaluation.scoring.failure_causes import CAUSES, tally
 from metanav.perception import build_perception
 
 _C = None  # the conftest builders, set by the autouse fixture below

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from metanav.agent import build_agent
-from metanav.evaluation.runner import run_episode
+from metanav.evaluation.run.runner import run_episode
 from metanav.perception import build_perception
 from metanav.types import ActionKind, GoalType, Instruction
 

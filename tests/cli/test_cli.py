@@ -8,7 +8,7 @@ import pytest
 
 from metanav.cli import main
 from metanav.config import from_yaml, load_config
-from metanav.evaluation.harness import run_evaluation
+from metanav.evaluation.run.harness import run_evaluation
 
 
 def _run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -184,7 +184,7 @@ def test_override_errors_in_plain_words(capsys, tmp_path, override, words):
 
 
 def test_one_episode_reads_right(tmp_path):
-    from metanav.evaluation.experiments import write_combined
+    from metanav.evaluation.run.experiments import write_combined
 
     flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
     summary = run_evaluation(load_config("fast", "metanav", [*flags, "eval.episodes=1"]), tmp_path / "r",

@@ -7,7 +7,7 @@ import json
 import evalfakes as F
 
 from metanav.config import load_config
-from metanav.evaluation.harness import run_evaluation
+from metanav.evaluation.run.harness import run_evaluation
 from metanav.reasoning.base import AnswerResult
 
 

@@ -7,7 +7,7 @@ import evalfakes as F
 import pytest
 
 from metanav.config import ConfigError, load_config
-from metanav.evaluation.experiments import parse_values, run_many, sweep_key, write_combined
+from metanav.evaluation.run.experiments import parse_values, run_many, sweep_key, write_combined
 from metanav.viz.plots import plot_sensitivity
 
 
@@ -25,7 +25,7 @@ def test_sweep_keys_and_values():
 
 
 def test_run_many_shares_episodes_and_writes_combined_report(tmp_path, monkeypatch):
-    import metanav.evaluation.experiments as ex
+    import metanav.evaluation.run.experiments as ex
 
     monkeypatch.setattr(ex, "load_episodes", lambda config: F.make_goat_episodes(3))
     flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=50"]

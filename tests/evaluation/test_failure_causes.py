@@ -10,7 +10,8 @@ from evalfakes import FakeEnv, StandInAgent, goat_episode
 
 from metanav.agent.base import AgentReport, MapSnapshot
 from metanav.config import load_config
-from metanav.evaluation.failure_causes import (
+from metanav.evaluation.run.runner import run_episode
+from metanav.evaluation.scoring.failure_causes import (
     CAUSES,
     FailureEvidence,
     diagnose,
@@ -18,7 +19,6 @@ from metanav.evaluation.failure_causes import (
     semantic_id,
     tally,
 )
-from metanav.evaluation.runner import run_episode
 from metanav.types import CameraIntrinsics, GoalInstance, GoalType, MapObject, Observation, Pose, Subtask
 
 SOFA, ARMCHAIR = 5, 7

@@ -16,7 +16,7 @@ import pytest
 from metanav.cli import main
 from metanav.config import load_config
 from metanav.envs.embedded import make_embedded_episodes
-from metanav.evaluation.harness import run_evaluation
+from metanav.evaluation.run.harness import run_evaluation
 
 # wall time and model latency differ between any two runs; the code version differs only if the
 # sources change between the runs (not here)

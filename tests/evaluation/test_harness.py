@@ -16,8 +16,8 @@ import evalfakes as F
 import pytest
 
 from metanav.config import ConfigError, load_config
-from metanav.evaluation import harness, rundir
-from metanav.evaluation.harness import pool_order, run_evaluation
+from metanav.evaluation.run import harness, rundir
+from metanav.evaluation.run.harness import pool_order, run_evaluation
 
 FAKES_DIR = str(Path(F.__file__).parent)
 VOLATILE = ("wall_s", "model_ms")
@@ -107,7 +107,7 @@ KILL_SCRIPT = textwrap.dedent(
     sys.path.insert(0, {fakes!r})
     import evalfakes as F
     from metanav.config import load_config
-    from metanav.evaluation.harness import run_evaluation
+    from metanav.evaluation.run.harness import run_evaluation
     cfg = load_config("fast", "metanav", ["eval.progress=false", "eval.videos=0", "eval.pictures=0"])
     run_evaluation(cfg, {out!r}, episodes=F.make_goat_episodes(8), factory=F.FakeFactory(sleep_s=0.03))
     """
@@ -174,9 +174,9 @@ def test_ray_executor_matches_one_worker(tmp_path):
 
 def test_records_carry_the_code_version_and_mixed_versions_are_flagged(tmp_path):
     from metanav.evaluation.records import SubtaskRecord
-    from metanav.evaluation.report import render_report
-    from metanav.evaluation.summary import summarize
-    from metanav.evaluation.version import code_fingerprint
+    from metanav.evaluation.run.version import code_fingerprint
+    from metanav.evaluation.scoring.report import render_report
+    from metanav.evaluation.scoring.summary import summarize
 
     out = tmp_path / "run"
     s = run_evaluation(_config(), out, episodes=F.make_goat_episodes(2), factory=F.FakeFactory())

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from metanav.config import load_config
-from metanav.evaluation import metrics
-from metanav.evaluation.runner import run_episode
-from metanav.evaluation.summary import summarize
+from metanav.evaluation.run.runner import run_episode
+from metanav.evaluation.scoring import metrics
+from metanav.evaluation.scoring.summary import summarize
 
 
 @pytest.fixture(scope="module")
@@ -79,7 +79,7 @@ def test_llm_match_and_llm_spl_by_hand():
 
 def test_eqa_episode_is_judged(config):
     # start (1,1) -> (1,5): p = 4 m; reference path 2 m; right answer -> mark 5 -> 100 · 2/4 = 50
-    from metanav.evaluation.harness import backend_judge
+    from metanav.evaluation.run.harness import backend_judge
 
     judge = backend_judge(F.FakeBackend())
     ep = F.eqa_episode(0, (1.0, 5.0), answer="Blue", reference_path=2.0)
@@ -158,7 +158,7 @@ def test_both_protocols_from_one_trajectory():
 
 
 def test_protocol_budgets_and_choices():
-    from metanav.evaluation.protocols import protocol_for, scored_protocols
+    from metanav.evaluation.scoring.protocols import protocol_for, scored_protocols
 
     assert protocol_for("official", "ovon").max_steps == 500 and protocol_for("official", "goat").max_steps is None
     assert protocol_for("paper", "goat", radius_override_m=0.5).success_radius_m == 0.5
@@ -171,7 +171,7 @@ def test_protocol_budgets_and_choices():
 
 
 def test_seed_split():
-    from metanav.evaluation.seeds import REPORT_SEEDS, refuse_tuning_on_report_seeds, split_of
+    from metanav.evaluation.scoring.seeds import REPORT_SEEDS, refuse_tuning_on_report_seeds, split_of
 
     assert split_of(load_config("fast", "metanav", ["eval.seed=1000"])) == "development"
     report = load_config("fast", "metanav", [f"eval.seed={REPORT_SEEDS.start}"])

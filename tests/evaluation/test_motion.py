@@ -10,8 +10,8 @@ import pytest
 
 from metanav.config import load_config
 from metanav.envs.embedded import EmbeddedEnv, make_embedded_episodes
-from metanav.evaluation import metrics
-from metanav.evaluation.runner import run_episode
+from metanav.evaluation.run.runner import run_episode
+from metanav.evaluation.scoring import metrics
 from metanav.types import Action, Pose, StepResult
 
 SMALL = ["sensor.width=32", "sensor.height=32", "sim.goat_min_subtasks=1", "sim.goat_max_subtasks=1"]

@@ -10,9 +10,9 @@ import pytest
 
 from metanav.cli import main
 from metanav.config import load_config
-from metanav.evaluation.harness import run_evaluation
-from metanav.evaluation.paired import compare_records, mcnemar
 from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.run.harness import run_evaluation
+from metanav.evaluation.scoring.paired import compare_records, mcnemar
 
 
 def _rec(episode: int, subtask: int, success: bool, spl: float, llm: float | None = None) -> SubtaskRecord:
@@ -103,7 +103,7 @@ def test_compare_json_paired_by_hand(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "| straight |" in text and "| detour |" in text and "Paired against **straight**" in text
     # the experiment's own order (its paired.json, written by ablate / sweep) picks the reference
-    from metanav.evaluation.paired import report_paired
+    from metanav.evaluation.scoring.paired import report_paired
 
     report_paired(tmp_path / "exp", [("detour", tmp_path / "exp" / "b"), ("straight", tmp_path / "exp" / "a")])
     assert main(["compare", str(tmp_path / "exp"), "--json"]) == 0

@@ -17,9 +17,9 @@ import pytest
 from metanav.cli import main
 from metanav.commands.demo import demo_config
 from metanav.config import load_config
-from metanav.evaluation import experiments, harness, rundir
-from metanav.evaluation.experiments import ABLATION_VARIANTS, run_many, write_combined
-from metanav.evaluation.harness import run_evaluation
+from metanav.evaluation.run import experiments, harness, rundir
+from metanav.evaluation.run.experiments import ABLATION_VARIANTS, run_many, write_combined
+from metanav.evaluation.run.harness import run_evaluation
 
 QUIET = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
 

@@ -8,8 +8,12 @@ import pytest
 
 from metanav.config import ConfigError, load_config
 from metanav.envs.embedded import EmbeddedEnv, embedded_vocabulary, make_embedded_episodes
-from metanav.evaluation.harness import DefaultFactory
-from metanav.evaluation.vocabulary import benchmark_vocabulary, categories_of_episodes, read_vocabulary_file
+from metanav.evaluation.run.harness import DefaultFactory
+from metanav.evaluation.run.vocabulary import (
+    benchmark_vocabulary,
+    categories_of_episodes,
+    read_vocabulary_file,
+)
 
 SMALL = ["sensor.width=32", "sensor.height=32", "sim.goat_min_subtasks=1", "sim.goat_max_subtasks=1"]
 
@@ -66,6 +70,6 @@ def test_real_files_of_one_scene_are_refused(tmp_path):
         benchmark_vocabulary(one)
     write_benchmark("goat", 6, 7, config, tmp_path / "two")  # 5 episodes per house: two houses (seed 7: as above)
     two = load_config("fast", "metanav", [*SMALL, f"eval.data={tmp_path / 'two'}"])
-    from metanav.evaluation.harness import load_benchmark_files
+    from metanav.evaluation.run.harness import load_benchmark_files
 
     assert benchmark_vocabulary(two) == categories_of_episodes(load_benchmark_files("goat", str(tmp_path / "two")))

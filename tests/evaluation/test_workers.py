@@ -1,4 +1,4 @@
-"""Worker pinning and start-up (metanav.evaluation.workers)."""
+"""Worker pinning and start-up (metanav.evaluation.run.workers)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from metanav.evaluation import workers
+from metanav.evaluation.run import workers
 
 
 def test_threads_per_worker_shares_the_cores():
@@ -38,7 +38,7 @@ def test_pin_worker_caps_loaded_pools_in_a_fresh_process():
     code = (
         "import cv2, numpy, threadpoolctl\n"
         "import metanav.sim.render as render\n"
-        "from metanav.evaluation.workers import pin_worker\n"
+        "from metanav.evaluation.run.workers import pin_worker\n"
         "n = pin_worker(1)\n"
         "pools = threadpoolctl.threadpool_info()\n"
         "print(n, max(p['num_threads'] for p in pools), cv2.getNumThreads(), render._cast_threads)\n"
@@ -100,7 +100,7 @@ def test_children_started_in_the_guard_ignore_ctrl_c_and_the_driver_keeps_its_ha
     import multiprocessing
     import signal
 
-    from metanav.evaluation.workers import children_ignore_sigint
+    from metanav.evaluation.run.workers import children_ignore_sigint
 
     before = signal.getsignal(signal.SIGINT)
     ctx = multiprocessing.get_context("spawn")

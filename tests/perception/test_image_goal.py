@@ -141,7 +141,7 @@ def test_the_harness_judges_whether_the_match_named_the_goal_instance() -> None:
     from dataclasses import fields
 
     from metanav.evaluation.records import SubtaskRecord
-    from metanav.evaluation.runner import _score_image_match
+    from metanav.evaluation.run.runner import _score_image_match
     from metanav.types import GoalInstance, Subtask
 
     goal = GoalInstance("lamp_3", "lamp", np.array([2.0, 0.8, 1.0]), [np.array([2.0, 0.0, 2.0])])

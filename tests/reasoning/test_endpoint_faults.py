@@ -12,7 +12,7 @@ import json
 import numpy as np
 import pytest
 
-from metanav.evaluation.summary import fallback_warning
+from metanav.evaluation.scoring.summary import fallback_warning
 from metanav.reasoning import openai_backend as ob
 from metanav.reasoning.base import FrontierScoringRequest, ReasoningError, ReflectionRequest, SummaryRequest
 from metanav.reasoning.config import ReasoningConfig
@@ -296,7 +296,7 @@ def test_preflight_names_a_dead_endpoint_unless_fallback_is_allowed(dead_url):
 
 def test_harness_preflight_fails_before_any_episode(dead_url, monkeypatch):
     from metanav.config import load_config
-    from metanav.evaluation.harness import ConfigError, DefaultFactory
+    from metanav.evaluation.run.harness import ConfigError, DefaultFactory
 
     monkeypatch.setenv("METANAV_TEST_KEY", "k")
     cfg = load_config(overrides=["reasoning.backend=openai", f"reasoning.base_url={dead_url}",
@@ -332,7 +332,7 @@ def test_cache_key_includes_the_endpoint(fake_server, dead_url, kit, tmp_path):
 
 def test_allow_offline_fallback_flag_sets_the_key():
     from metanav.cli import build_parser
-    from metanav.evaluation.cli_options import flag_overrides
+    from metanav.commands.options import flag_overrides
 
     args = build_parser().parse_args(["eval", "--allow-offline-fallback"])
     assert "reasoning.allow_offline_fallback=true" in flag_overrides(args)

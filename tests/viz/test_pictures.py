@@ -7,8 +7,8 @@ import numpy as np
 from PIL import Image
 
 from metanav.config import load_config
-from metanav.evaluation.runner import goal_points, run_episode
-from metanav.evaluation.summary import summarize
+from metanav.evaluation.run.runner import goal_points, run_episode
+from metanav.evaluation.scoring.summary import summarize
 from metanav.viz.plots import plot_calls, plot_configurations, plot_goal_types, plot_sensitivity
 from metanav.viz.topdown import draw_episode_map, episode_stem
 from metanav.viz.video import BANNER, LEGEND, PANEL, EpisodeRecorder, video_limit, video_wanted

@@ -5,10 +5,10 @@ from __future__ import annotations
 import evalfakes as F
 
 from metanav.config import load_config
-from metanav.evaluation.harness import backend_judge
-from metanav.evaluation.report import render_report, write_outputs
-from metanav.evaluation.runner import run_episode
-from metanav.evaluation.summary import summarize
+from metanav.evaluation.run.harness import backend_judge
+from metanav.evaluation.run.runner import run_episode
+from metanav.evaluation.scoring.report import render_report, write_outputs
+from metanav.evaluation.scoring.summary import summarize
 
 
 def _config(*extra: str):

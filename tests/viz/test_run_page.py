@@ -21,8 +21,8 @@ from PIL import Image
 
 from metanav.cli import main
 from metanav.config import load_config
-from metanav.evaluation import rundir
-from metanav.evaluation.harness import run_evaluation
+from metanav.evaluation.run import rundir
+from metanav.evaluation.run.harness import run_evaluation
 from metanav.viz.html import PAGE_FILE, write_comparison_page, write_run_page_from_folder
 from metanav.viz.html.browser import dump_dom, find_chromium, page_url, screenshot
 
@@ -138,9 +138,9 @@ def test_damaged_folder_in_chromium_names_the_missing_picture(tmp_path):
 
 
 def test_eqa_page_speaks_of_questions_answers_and_marks(tmp_path):
-    from metanav.evaluation.harness import backend_judge
-    from metanav.evaluation.report import write_outputs
-    from metanav.evaluation.runner import run_episode
+    from metanav.evaluation.run.harness import backend_judge
+    from metanav.evaluation.run.runner import run_episode
+    from metanav.evaluation.scoring.report import write_outputs
 
     run = tmp_path / "eqa"
     config = _fake_config("eval.benchmark=eqa")
@@ -207,9 +207,9 @@ def test_failure_causes_table_and_filter_values(tmp_path):
 
 
 def test_ablation_folder_gets_a_comparison_page_with_deltas_and_maps(tmp_path, monkeypatch):
-    import metanav.evaluation.experiments as ex
-    from metanav.evaluation.experiments import run_many, write_combined
-    from metanav.evaluation.paired import report_paired
+    import metanav.evaluation.run.experiments as ex
+    from metanav.evaluation.run.experiments import run_many, write_combined
+    from metanav.evaluation.scoring.paired import report_paired
 
     monkeypatch.setattr(ex, "load_episodes", lambda config: F.make_goat_episodes(2))
 

@@ -11,8 +11,8 @@ EXAMPLE = "metanav ablate --episodes 30 --variants metanav,no-reflection --out o
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from metanav.evaluation.cli_options import add_run_arguments
-    from metanav.evaluation.experiments import ABLATION_VARIANTS
+    from metanav.commands.options import add_run_arguments
+    from metanav.evaluation.run.experiments import ABLATION_VARIANTS
 
     add_run_arguments(parser, agent=False)
     parser.add_argument("--variants", default=",".join(ABLATION_VARIANTS), metavar="A,B,…",
@@ -22,8 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config, plan_or_run, print_configs
-    from metanav.evaluation.experiments import (
+    from metanav.commands.options import build_config, plan_or_run, print_configs
+    from metanav.evaluation.run.experiments import (
         ABLATION_VARIANTS,
         check_combined_dir,
         parse_values,
@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     table = write_combined(out, f"Ablation on {args.benchmark} ({args.preset} preset)", rows, "architecture variant",
                            kind="ablate")
     print(table)
-    from metanav.evaluation.paired import report_paired
+    from metanav.evaluation.scoring.paired import report_paired
 
     print("\n" + report_paired(out, [(label, folder) for (label, _), (_, _, folder) in zip(rows, items)]))
     print(f"report: {out / 'report.md'}")

@@ -4,7 +4,7 @@ Each argument is a run folder (``summary.json`` + ``episodes.jsonl``) or an abla
 runs (its sub-folders) are all compared. Rows are labelled with the configuration name the run was
 made with. Runs that differ in benchmark, episodes, seed, protocol, motion, sensor or step budget are
 refused (the keys are named); ``--allow-mismatch`` compares them anyway under a loud warning. The
-paired block (:mod:`metanav.evaluation.paired`) is printed as a table, or as JSON with ``--json``.
+paired block (:mod:`metanav.evaluation.scoring.paired`) is printed as a table, or as JSON with ``--json``.
 ``--sensitivity NAME`` also plots SR/SPL against a setting read from each run's config (Figures
 5–6 from one ``eval`` per value: ``sweep`` refuses report seeds).
 """
@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run_folders(paths: list[str]) -> list[Path]:
     """Every run folder named: a folder with ``summary.json`` itself, else its sub-folders that have one."""
-    from metanav.evaluation.rundir import SUMMARY_FILE
+    from metanav.evaluation.run.rundir import SUMMARY_FILE
 
     out: list[Path] = []
     for text in paths:
@@ -64,7 +64,7 @@ def run_folders(paths: list[str]) -> list[Path]:
 def _experiment_order(folder: Path, subs: list[Path]) -> list[Path]:
     """An ablate / sweep folder's runs in the experiment's own order (its reference first), as its
     ``paired.json`` lists them; alphabetical for folders without one."""
-    from metanav.evaluation.paired import PAIRED_FILE
+    from metanav.evaluation.scoring.paired import PAIRED_FILE
 
     try:
         names = [name for _, name in json.loads((folder / PAIRED_FILE).read_text(encoding="utf-8"))["runs"]]
@@ -99,8 +99,8 @@ def mismatches(labels: list[str], summaries: list[dict[str, Any]], episode_sets:
 def build_comparison(paths: list[str], reference: str | None = None, allow_mismatch: bool = False) -> dict[str, Any]:
     """The comparison as a JSON-ready dict (what ``--json`` prints); raises ``ValueError`` on runs
     that are not comparable unless ``allow_mismatch``."""
-    from metanav.evaluation.paired import compare_records, load_records
-    from metanav.evaluation.report import load_summary
+    from metanav.evaluation.scoring.paired import compare_records, load_records
+    from metanav.evaluation.scoring.report import load_summary
 
     dirs = run_folders(paths)
     summaries = [load_summary(d) for d in dirs]
@@ -156,8 +156,8 @@ def _warn(differing: dict[str, dict[str, Any]]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.paired import paired_markdown
-    from metanav.evaluation.report import comparison_table, load_summary
+    from metanav.evaluation.scoring.paired import paired_markdown
+    from metanav.evaluation.scoring.report import comparison_table, load_summary
 
     if args.sensitivity and not args.out:
         raise ValueError("--sensitivity writes a plot: give --out DIR too")
@@ -193,7 +193,7 @@ def setting_of(run_dir: Path, key: str) -> Any:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from metanav.evaluation.rundir import CONFIG_FILE
+    from metanav.evaluation.run.rundir import CONFIG_FILE
 
     path = run_dir / CONFIG_FILE
     try:
@@ -211,7 +211,7 @@ def setting_of(run_dir: Path, key: str) -> Any:
 def sensitivity_points(param: str, dirs: list[Path]) -> list[tuple[Any, Path]]:
     """(value of the setting, run folder) per run, in value order; two runs with one value are
     refused (which would the curve show?)."""
-    from metanav.evaluation.experiments import sweep_key
+    from metanav.evaluation.run.experiments import sweep_key
 
     key = sweep_key(param)
     points = [(setting_of(d, key), d) for d in dirs]
@@ -224,7 +224,7 @@ def sensitivity_points(param: str, dirs: list[Path]) -> list[tuple[Any, Path]]:
 
 def write_sensitivity(out: Path, param: str, points: list[tuple[Any, Path]]) -> Path:
     """``sensitivity_<param>.png`` in ``out``: SR/SPL with CIs against the setting, one point per run."""
-    from metanav.evaluation.report import load_summary
+    from metanav.evaluation.scoring.report import load_summary
     from metanav.viz.plots import plot_sensitivity
 
     out.mkdir(parents=True, exist_ok=True)
@@ -235,7 +235,7 @@ def write_sensitivity(out: Path, param: str, points: list[tuple[Any, Path]]) -> 
 def check_compare_out(out: Path) -> None:
     """Refuse an ``--out`` whose reports compare did not write: a run folder of ``eval``, an
     ablate / sweep folder, or a folder with a report.md / report.html but no compare.json."""
-    from metanav.evaluation.rundir import (
+    from metanav.evaluation.run.rundir import (
         CONFIG_FILE,
         EPISODES_FILE,
         EXPERIMENT_FILE,

@@ -76,8 +76,8 @@ def _print_result(summary: dict, records: list, out: Path, scene_files: list[Pat
 
 def demo_config(preset: str, agent: str, seed: int, subtasks: int, overrides: Sequence[str] = ()) -> MetaNavConfig:
     """The demo's config: one GOAT episode of ``subtasks`` goals from ``seed``, with its pictures."""
+    from metanav.commands.options import check_config
     from metanav.config import load_config
-    from metanav.evaluation.cli_options import check_config
 
     fixed = [
         "eval.benchmark=goat", "eval.episodes=1", f"eval.seed={seed}", "eval.videos=1", "eval.pictures=1",
@@ -89,10 +89,10 @@ def demo_config(preset: str, agent: str, seed: int, subtasks: int, overrides: Se
 
 
 def run(args: argparse.Namespace) -> int:
+    from metanav.commands.options import interrupted, print_configs
     from metanav.envs.embedded import write_scene_pictures
-    from metanav.evaluation.cli_options import interrupted, print_configs
-    from metanav.evaluation.harness import load_episodes, run_evaluation
-    from metanav.evaluation.rundir import EPISODES_FILE, check_out_path, check_run_dir, load_finished
+    from metanav.evaluation.run.harness import load_episodes, run_evaluation
+    from metanav.evaluation.run.rundir import EPISODES_FILE, check_out_path, check_run_dir, load_finished
 
     if args.seed < 0:
         raise ValueError(f"--seed must be non-negative, got {args.seed}")

@@ -11,7 +11,7 @@ EXAMPLE = "metanav eval --benchmark goat --episodes 30 --workers 2 --out outputs
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from metanav.evaluation.cli_options import add_run_arguments
+    from metanav.commands.options import add_run_arguments
 
     add_run_arguments(parser)
     parser.add_argument("--out", default=None, metavar="DIR",
@@ -20,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config, default_out, interrupted, print_configs
+    from metanav.commands.options import build_config, default_out, interrupted, print_configs
 
     config = build_config(args)
     if args.print_config:
@@ -28,22 +28,22 @@ def run(args: argparse.Namespace) -> int:
         return 0
     out = Path(args.out) if args.out else default_out("eval", args, args.agent)
     if args.dry_run:
-        from metanav.evaluation.plan import plan_runs
+        from metanav.evaluation.run.plan import plan_runs
 
         for plan in plan_runs([(args.agent, config, out)]):
             print(plan.describe())
         return 0
-    from metanav.evaluation.harness import run_evaluation
-    from metanav.evaluation.report import comparison_table
-    from metanav.evaluation.rundir import REPORT_FILE
+    from metanav.evaluation.run.harness import run_evaluation
+    from metanav.evaluation.run.rundir import REPORT_FILE
+    from metanav.evaluation.scoring.report import comparison_table
 
     try:
         summary = run_evaluation(config, out, label=args.agent)
     except KeyboardInterrupt:
         raise interrupted([out]) from None
     print(comparison_table([(args.agent, summary)], first_header="agent"))
-    from metanav.evaluation.report import conventions_line
-    from metanav.evaluation.seeds import describe_split
+    from metanav.evaluation.scoring.report import conventions_line
+    from metanav.evaluation.scoring.seeds import describe_split
 
     print(conventions_line(summary))
     print(describe_split(config))

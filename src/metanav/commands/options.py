@@ -14,8 +14,8 @@ from pathlib import Path
 
 from metanav.config import ConfigError, MetaNavConfig, available, load_config
 from metanav.evaluation.config import EvalConfig
-from metanav.evaluation.harness import BENCHMARKS, EXECUTORS, check_eval_settings
-from metanav.evaluation.rundir import EPISODES_FILE, read_finished
+from metanav.evaluation.run.harness import BENCHMARKS, EXECUTORS, check_eval_settings
+from metanav.evaluation.run.rundir import EPISODES_FILE, read_finished
 from metanav.evaluation.wording import plural
 from metanav.perception.config import PerceptionConfig
 from metanav.reasoning.config import ReasoningConfig
@@ -136,15 +136,15 @@ def interrupted(folders: Sequence[Path]) -> KeyboardInterrupt:
 
 def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool) -> list[dict] | None:
     """The runs of an ablate / sweep: with ``--dry-run`` print what each would do and return None;
-    else run them all (:func:`metanav.evaluation.experiments.run_many`) and return their summaries,
+    else run them all (:func:`metanav.evaluation.run.experiments.run_many`) and return their summaries,
     turning Ctrl-C into the one line of :func:`interrupted`."""
     if dry_run:
-        from metanav.evaluation.plan import plan_runs
+        from metanav.evaluation.run.plan import plan_runs
 
         for plan in plan_runs(items):
             print(plan.describe())
         return None
-    from metanav.evaluation.experiments import run_many
+    from metanav.evaluation.run.experiments import run_many
 
     try:
         return run_many(items)

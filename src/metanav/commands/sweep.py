@@ -11,8 +11,8 @@ EXAMPLE = "metanav sweep --param replan_interval --values 1,2,3,4,5 --episodes 3
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from metanav.evaluation.cli_options import add_run_arguments
-    from metanav.evaluation.experiments import SWEEP_PARAMS
+    from metanav.commands.options import add_run_arguments
+    from metanav.evaluation.run.experiments import SWEEP_PARAMS
 
     add_run_arguments(parser)
     parser.add_argument("--param", required=True, metavar="NAME",
@@ -23,8 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from metanav.evaluation.cli_options import build_config, plan_or_run, print_configs
-    from metanav.evaluation.experiments import (
+    from metanav.commands.options import build_config, plan_or_run, print_configs
+    from metanav.evaluation.run.experiments import (
         check_combined_dir,
         parse_values,
         sweep_key,
@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
     key = sweep_key(args.param)
     values = parse_values(args.values)
-    from metanav.evaluation.seeds import refuse_tuning_on_report_seeds
+    from metanav.evaluation.scoring.seeds import refuse_tuning_on_report_seeds
 
     refuse_tuning_on_report_seeds(build_config(args), "sweep")
     out = Path(args.out) if args.out else Path("outputs") / "sweep" / f"{args.benchmark}-{args.param}"
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         extra_md=f"![sensitivity](sensitivity_{args.param}.png)\n\n", kind=kind,
     )
     print(table)
-    from metanav.evaluation.paired import report_paired
+    from metanav.evaluation.scoring.paired import report_paired
 
     print("\n" + report_paired(out, [(label, folder) for (label, _), (_, _, folder) in zip(rows, items)], args.param))
     print(f"report: {out / 'report.md'}\nplot: {out / f'sensitivity_{args.param}.png'}")

@@ -34,7 +34,7 @@ class _QuietHandler(http.server.SimpleHTTPRequestHandler):
 
 def prepare_page(folder: Path, rebuild: bool = False) -> Path:
     """The folder's ``report.html``, built from its records first when missing or asked for."""
-    from metanav.evaluation import rundir
+    from metanav.evaluation.run import rundir
     from metanav.viz.html import PAGE_FILE, write_run_page_from_folder
 
     folder = Path(folder)

@@ -24,7 +24,7 @@ class EvalConfig:
     seed: int = 0  # embedded benchmarks: seed of the episode generator; also seeds each episode's RNGs
     workers: int = 1  # parallel episode workers (results do not depend on it)
     executor: str = "local"  # local (process pool, spawn) | ray
-    # Success protocol (evaluation/protocols.py, docs/conventions.md): paper = 3D-Mem's and the
+    # Success protocol (evaluation/scoring/protocols.py, docs/conventions.md): paper = 3D-Mem's and the
     # paper's (1.0 m to a view point, final position scored whether stopped or not); official = the
     # benchmarks' own code (0.25 m, only an explicit STOP counts; HM3D-OVON: 500 steps). GOAT records
     # carry both (one trajectory, same step budget); the headline uses this one.

@@ -65,10 +65,10 @@ class SubtaskRecord:
     decisions: list[dict[str, Any]] = field(default_factory=list)
     wall_s: float = 0.0  # wall time of the subtask, model calls included
     model_ms: float = 0.0  # time spent waiting for model calls (sum of model latencies)
-    # Success / SPL of this trajectory under each protocol it can be scored by (evaluation.protocols):
+    # Success / SPL of this trajectory under each protocol it can be scored by (evaluation.scoring.protocols):
     # {"paper": {"success": bool, "spl": float}, "official": {...}}; success / spl above = the run's own.
     protocols: dict[str, dict[str, Any]] = field(default_factory=dict)
-    code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.version)
+    code_version: str = ""  # fingerprint of the package sources the worker ran (evaluation.run.version)
     # Image goals (agent matching the goal picture): the best match score, the map object it named
     # (its id and category in the agent's map), whether it reached the agent's threshold, and — judged
     # here, never told to the agent — whether that object is the goal instance (the goal's category and
@@ -80,7 +80,7 @@ class SubtaskRecord:
     image_match_accepted: bool | None = None
     image_match_true_instance: bool | None = None
     image_match_source: str | None = None  # what named it: "pose" (goal camera relocalised), "crop", "frame"
-    # Why a failed navigation subtask failed (evaluation.failure_causes; None when it succeeded)
+    # Why a failed navigation subtask failed (evaluation.scoring.failure_causes; None when it succeeded)
     failure_cause: str | None = None
     failure_detail: dict[str, Any] = field(default_factory=dict)
 

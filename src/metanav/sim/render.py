@@ -41,7 +41,7 @@ SHADINGS = ("textured", "flat")
 # ±15 % noise of the loaded 2-core machine; fresh multi-MB buffers per call), so those go one by one
 MAX_RAYS_PER_CAST = 1 << 16
 # Threads Open3D's ray caster may use per call (0 = every core). A worker pool sets each worker's
-# share (evaluation/workers.py, pin_worker): Open3D's pool ignores the OpenMP/BLAS variables.
+# share (evaluation/run/workers.py, pin_worker): Open3D's pool ignores the OpenMP/BLAS variables.
 _cast_threads = 0
 
 

@@ -14,9 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from metanav.config import ConfigError, MetaNavConfig
-from metanav.evaluation.harness import Factory, load_episodes, run_evaluation
-from metanav.evaluation.report import comparison_table
-from metanav.evaluation.rundir import (
+from metanav.evaluation.run.harness import Factory, load_episodes, run_evaluation
+from metanav.evaluation.run.rundir import (
     CONFIG_FILE,
     EPISODES_FILE,
     EXPERIMENT_FILE,
@@ -26,6 +25,7 @@ from metanav.evaluation.rundir import (
     check_run_dir,
     write_json,
 )
+from metanav.evaluation.scoring.report import comparison_table
 from metanav.evaluation.wording import plural
 
 # Paper Table 5, in the paper's order: agent variant -> row label.
@@ -79,7 +79,7 @@ def run_many(
         raise ConfigError("nothing to run")
     for _, config, folder in items:
         check_run_dir(folder, config)  # refuses a folder of a different config before anything runs
-    from metanav.evaluation.version import current_fingerprint
+    from metanav.evaluation.run.version import current_fingerprint
 
     version = current_fingerprint()
     episodes = load_episodes(items[0][1])

@@ -8,7 +8,7 @@
 2. prepares the run folder (a folder holding a different config is an error) and reads back the
    episodes a killed run already finished;
 3. runs the missing ones on ``eval.workers`` workers — in process for one, a fork-server process
-   pool (workers pinned to their share of the cores: ``metanav.evaluation.workers``), or Ray
+   pool (workers pinned to their share of the cores: ``metanav.evaluation.run.workers``), or Ray
    actors — each worker building its own environment and reasoning backend and a
    fresh agent per episode, seeded from ``(eval.seed, episode index)`` so results do not depend on
    which worker ran what;
@@ -30,11 +30,11 @@ import numpy as np
 
 from metanav.config import ConfigError, MetaNavConfig
 from metanav.envs.config import check_motion
-from metanav.evaluation import rundir
-from metanav.evaluation import workers as worker_setup
-from metanav.evaluation.protocols import check_protocol
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.runner import JudgeFn, episode_key, goal_points, run_episode
+from metanav.evaluation.run import rundir
+from metanav.evaluation.run import workers as worker_setup
+from metanav.evaluation.run.runner import JudgeFn, episode_key, goal_points, run_episode
+from metanav.evaluation.scoring.protocols import check_protocol
 from metanav.types import Episode
 
 BENCHMARKS = ("goat", "ovon", "eqa")
@@ -134,7 +134,7 @@ class DefaultFactory:
 
     def preflight(self, config: MetaNavConfig) -> None:
         """Fail before any episode runs when the chosen environment cannot be built here."""
-        from metanav.evaluation.vocabulary import benchmark_vocabulary
+        from metanav.evaluation.run.vocabulary import benchmark_vocabulary
 
         benchmark_vocabulary(config)  # a missing or empty vocabulary file fails here, once
         if env_kind(config) == "habitat":
@@ -174,7 +174,7 @@ class DefaultFactory:
 
     def make_agent(self, config: MetaNavConfig, env: Any, backend: Any, seed: int) -> Any:
         from metanav.agent import build_agent
-        from metanav.evaluation.vocabulary import benchmark_vocabulary
+        from metanav.evaluation.run.vocabulary import benchmark_vocabulary
         from metanav.perception import build_perception
 
         # two channels: the semantic sensor's id -> category table (gt perception names ids with it)
@@ -222,7 +222,7 @@ class EpisodeWorker:
         # answered (no shared cache, memory or prompt state). Built only where there is something to judge.
         self.judge_backend = factory.make_backend(config) if str(config.eval.benchmark) == "eqa" else None
         self.judge = backend_judge(self.judge_backend)
-        from metanav.evaluation.version import code_fingerprint
+        from metanav.evaluation.run.version import code_fingerprint
 
         self.code_version = code_fingerprint()
 
@@ -397,9 +397,9 @@ def run_evaluation(
     ``label`` names the configuration in reports (default ``config.agent.name``);
     ``episodes_version`` is the code fingerprint when ``episodes`` were made (default: now).
     """
-    from metanav.evaluation.progress import Progress
-    from metanav.evaluation.report import write_outputs
-    from metanav.evaluation.version import current_fingerprint
+    from metanav.evaluation.run.progress import Progress
+    from metanav.evaluation.run.version import current_fingerprint
+    from metanav.evaluation.scoring.report import write_outputs
 
     check_eval_settings(config)
     out = Path(out_dir)
@@ -441,7 +441,7 @@ def run_evaluation(
     )
     extra: dict[str, Any] = {}
     if config.eval.benchmark == "eqa" and config.agent.name != "blind":  # OpenEQA's blind row beside it
-        from metanav.evaluation.blind import blind_llm_match
+        from metanav.evaluation.scoring.blind import blind_llm_match
 
         extra["blind_llm_match"] = blind_llm_match(config, episode_list, factory.make_backend)
     return write_outputs(out, config, records, label or config.agent.name, episodes_version, extra=extra)

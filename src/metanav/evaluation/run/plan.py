@@ -1,7 +1,7 @@
 """``--dry-run``: every check a run makes before its first episode, and a sentence of what would run.
 
 It validates the flags and overrides (already done when the config was built), the output folder
-(:func:`metanav.evaluation.rundir.check_run_dir`), the episodes (the data files are read, or the
+(:func:`metanav.evaluation.run.rundir.check_run_dir`), the episodes (the data files are read, or the
 embedded episodes generated in memory) and the environment and endpoints (the factory's
 ``preflight``), and writes nothing.
 """
@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from metanav.config import MetaNavConfig
-from metanav.evaluation import rundir
-from metanav.evaluation.harness import DefaultFactory, Factory, env_kind, load_episodes
-from metanav.evaluation.runner import episode_key
+from metanav.evaluation.run import rundir
+from metanav.evaluation.run.harness import DefaultFactory, Factory, env_kind, load_episodes
+from metanav.evaluation.run.runner import episode_key
 from metanav.evaluation.wording import plural
 from metanav.types import Episode
 
@@ -55,7 +55,7 @@ def plan_runs(
     factory: Factory | None = None,
 ) -> list[RunPlan]:
     """Check every (label, config, folder) as the runs would, without writing; the episodes of the
-    first config are shared, as :func:`metanav.evaluation.experiments.run_many` shares them."""
+    first config are shared, as :func:`metanav.evaluation.run.experiments.run_many` shares them."""
     for _, config, out in items:
         rundir.check_run_dir(out, config)
     episode_list = list(episodes) if episodes is not None else load_episodes(items[0][1])

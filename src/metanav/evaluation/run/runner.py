@@ -22,9 +22,9 @@ import numpy as np
 
 from metanav.agent.base import AgentReport, NavigationAgent
 from metanav.envs.base import Environment
-from metanav.evaluation import metrics, protocols
-from metanav.evaluation.failure_causes import FailureEvidence
 from metanav.evaluation.records import SubtaskRecord, compact_decisions
+from metanav.evaluation.scoring import metrics, protocols
+from metanav.evaluation.scoring.failure_causes import FailureEvidence
 from metanav.types import ActionKind, Episode, GoalType, Observation, Subtask
 
 # Latency components that are waits for a foundation model (excluded in "model calls excluded"):

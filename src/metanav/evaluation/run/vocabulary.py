@@ -82,7 +82,7 @@ def _file_vocabulary(path: str) -> tuple[str, ...]:
 
 @lru_cache(maxsize=4)
 def _real_data_vocabulary(benchmark: str, data: str) -> tuple[str, ...]:
-    from metanav.evaluation.harness import load_benchmark_files
+    from metanav.evaluation.run.harness import load_benchmark_files
 
     episodes = load_benchmark_files(benchmark, data)
     scenes = {ep.scene_id for ep in episodes}

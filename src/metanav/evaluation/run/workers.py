@@ -137,7 +137,7 @@ def mark_ready() -> float:
 
 # What every embedded-benchmark worker imports; a fork server imports them once for all workers.
 _PRELOAD_BASE = (
-    "metanav.evaluation.harness",
+    "metanav.evaluation.run.harness",
     "metanav.agent",
     "metanav.agent.metanav",
     "metanav.mapping.memory",

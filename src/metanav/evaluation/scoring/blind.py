@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from metanav.evaluation import metrics
+from metanav.evaluation.scoring import metrics
 from metanav.types import Episode, GoalType, Instruction
 
 

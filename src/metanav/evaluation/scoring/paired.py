@@ -6,7 +6,7 @@ and subtask index), so the house-to-house variance that makes marginal CIs overl
 
 * **Δ** = mean over paired subtasks of (candidate − reference); its CI resamples whole *episodes*
   (the subtasks of a GOAT episode are correlated) with the same percentile bootstrap as the
-  headline numbers (:func:`metanav.evaluation.metrics.bootstrap_ci`). A difference is called
+  headline numbers (:func:`metanav.evaluation.scoring.metrics.bootstrap_ci`). A difference is called
   **shown** only when that CI excludes 0 (and at least two episodes are paired).
 * **McNemar's exact test** on subtask success: of the discordant subtasks (one run succeeded, the
   other not), how many went each way; the two-sided binomial p-value under "either way is equally
@@ -27,8 +27,9 @@ from typing import Any
 
 from scipy.stats import binomtest
 
-from metanav.evaluation import metrics, rundir
 from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.run import rundir
+from metanav.evaluation.scoring import metrics
 
 Value = Callable[[SubtaskRecord], "float | None"]
 
@@ -235,7 +236,7 @@ PAIRED_FILE = "paired.json"
 
 def pair_runs(runs: Sequence[tuple[str, Path]], reference: int = 0) -> dict[str, dict[str, Any]]:
     """``{label: paired block}`` of every run against ``runs[reference]`` (folders of one experiment)."""
-    from metanav.evaluation.report import load_summary
+    from metanav.evaluation.scoring.report import load_summary
 
     ref_label, ref_dir = runs[reference]
     ref_records = load_records(ref_dir)
@@ -254,7 +255,7 @@ def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str
     protocol / motion / seed split to ``out/report.md``, write ``out/paired.json``
     (``{"reference", "runs": [[label, sub-folder]], "paired_by_configuration": {label: block}}``) and
     return the text to print."""
-    from metanav.evaluation.report import load_summary
+    from metanav.evaluation.scoring.report import load_summary
 
     if len(runs) < 2:
         return ""

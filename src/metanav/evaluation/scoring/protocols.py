@@ -48,7 +48,7 @@ class Protocol:
 
     def success(self, distance_to_goal_m: float, stopped: bool) -> bool:
         """Strictly below the radius (``inf`` fails) and, where required, ended by the agent."""
-        from metanav.evaluation.metrics import is_success
+        from metanav.evaluation.scoring.metrics import is_success
 
         return is_success(distance_to_goal_m, self.success_radius_m) and (stopped or not self.requires_stop)
 

@@ -11,9 +11,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from metanav.evaluation import failure_causes, rundir
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.summary import CALL_KEYS, summarize
+from metanav.evaluation.run import rundir
+from metanav.evaluation.scoring import failure_causes
+from metanav.evaluation.scoring.summary import CALL_KEYS, summarize
 from metanav.evaluation.wording import plural
 
 LATENCY_LABELS = {

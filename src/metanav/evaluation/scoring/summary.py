@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from metanav.evaluation import failure_causes, metrics, protocols, seeds
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.runner import MODEL_COMPONENTS
-from metanav.evaluation.vocabulary import describe_vocabulary
+from metanav.evaluation.run.runner import MODEL_COMPONENTS
+from metanav.evaluation.run.vocabulary import describe_vocabulary
+from metanav.evaluation.scoring import failure_causes, metrics, protocols, seeds
 
 # Paper Table 6 rows; always present in ``latency_ms`` (None when a run reported no such timing).
 LATENCY_KEYS = ("projection", "fusion", "scoring", "vlm", "reflection")

@@ -1,7 +1,7 @@
 """``report.html`` of ablate / sweep / compare: the configurations side by side, the paired Δ with
 its CI against the reference, and for every episode links into each configuration's own run page.
 
-The paired block is what :mod:`metanav.evaluation.paired` computes (read defensively, so the page
+The paired block is what :mod:`metanav.evaluation.scoring.paired` computes (read defensively, so the page
 also works without it): per configuration ``{"success_rate": {"delta", "ci_low", "ci_high"},
 "spl": {...}, "episodes": N, "subtasks": M}`` against the reference configuration.
 """
@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from metanav.evaluation import rundir
+from metanav.evaluation.run import rundir
 from metanav.viz import files
 from metanav.viz.html.render import render_page
 from metanav.viz.html.run_page import PAGE_FILE, read_records
@@ -165,6 +165,7 @@ def run_folders_of(out_dir: Path, rows: Sequence[tuple[str, Mapping[str, Any]]])
 
 def write_experiment_page(out_dir: Path, rows: Sequence[tuple[str, Mapping[str, Any]]], title: str) -> Path:
     """The comparison page of an ablate / sweep folder from its combined rows, before the paired
-    statistics exist (:func:`metanav.evaluation.paired.report_paired` rewrites it with the Δ column)."""
+    statistics exist (:func:`metanav.evaluation.scoring.paired.report_paired` rewrites it with the Δ
+    column)."""
     runs = run_folders_of(out_dir, rows)
     return write_comparison_page(out_dir, runs, None, title=title)

@@ -19,8 +19,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from metanav.evaluation import rundir
 from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.run import rundir
 from metanav.evaluation.wording import plural
 from metanav.viz import files
 from metanav.viz.html.render import render_page
@@ -45,7 +45,7 @@ LATENCY_LABELS = {
 def read_records(path: Path) -> tuple[list[SubtaskRecord], list[str]]:
     """Every readable record of ``episodes.jsonl`` and one line per problem; never rewrites the log.
 
-    Unlike :func:`metanav.evaluation.rundir.load_finished` (which repairs the log before a resume),
+    Unlike :func:`metanav.evaluation.run.rundir.load_finished` (which repairs the log before a resume),
     the page only reads: a torn last line or a bad line is skipped and named.
     """
     path = Path(path)
@@ -212,7 +212,7 @@ def subtask_data(out_dir: Path, record: SubtaskRecord, offset: int) -> dict[str,
 
 def _rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
     """Server-side rendered headline tables (plain HTML even without JavaScript)."""
-    from metanav.evaluation.report import ms, num, pct, with_ci
+    from metanav.evaluation.scoring.report import ms, num, pct, with_ci
 
     h = summary.get("headline", {})
     headline = []

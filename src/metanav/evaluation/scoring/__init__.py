@@ -1,0 +1,1 @@
+"""Scoring of the evaluation: metrics, statistics and reports of run records (see metanav.evaluation)."""
