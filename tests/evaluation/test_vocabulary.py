@@ -70,6 +70,6 @@ def test_real_files_of_one_scene_are_refused(tmp_path):
         benchmark_vocabulary(one)
     write_benchmark("goat", 6, 7, config, tmp_path / "two")  # 5 episodes per house: two houses (seed 7: as above)
     two = load_config("fast", "metanav", [*SMALL, f"eval.data={tmp_path / 'two'}"])
-    from metanav.evaluation.run.harness import load_benchmark_files
+    from metanav.evaluation.run.benchmark_files import load_benchmark_files
 
     assert benchmark_vocabulary(two) == categories_of_episodes(load_benchmark_files("goat", str(tmp_path / "two")))

@@ -33,6 +33,7 @@ from metanav.envs.config import check_motion
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import rundir
 from metanav.evaluation.run import workers as worker_setup
+from metanav.evaluation.run.benchmark_files import load_benchmark_files
 from metanav.evaluation.run.runner import JudgeFn, episode_key, goal_points, run_episode
 from metanav.evaluation.scoring.protocols import check_protocol
 from metanav.types import Episode
@@ -93,25 +94,6 @@ def load_episodes(config: MetaNavConfig) -> list[Episode]:
 
         return list(make_embedded_episodes(e.benchmark, n, int(e.seed), config))[:n]
     return load_benchmark_files(str(e.benchmark), str(e.data))[:n]
-
-
-def load_benchmark_files(benchmark: str, data: str) -> list[Episode]:
-    """Every episode of the real benchmark files at ``data`` (all their scenes)."""
-    if benchmark == "goat":
-        from metanav.benchmarks.goat import load_goat
-
-        episodes = load_goat(data)
-    elif benchmark == "ovon":
-        from metanav.benchmarks.ovon import load_ovon
-
-        episodes = load_ovon(data)
-    else:
-        from metanav.benchmarks.aeqa import load_aeqa
-
-        episodes = load_aeqa(data)
-    if not episodes:
-        raise ConfigError(f"no {benchmark} episodes found in {data}")
-    return list(episodes)
 
 
 # --------------------------------------------------------------------------------------------------

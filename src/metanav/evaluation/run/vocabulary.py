@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from metanav.config import ConfigError
+from metanav.evaluation.run.benchmark_files import load_benchmark_files
 from metanav.types import Episode
 
 
@@ -82,8 +83,6 @@ def _file_vocabulary(path: str) -> tuple[str, ...]:
 
 @lru_cache(maxsize=4)
 def _real_data_vocabulary(benchmark: str, data: str) -> tuple[str, ...]:
-    from metanav.evaluation.run.harness import load_benchmark_files
-
     episodes = load_benchmark_files(benchmark, data)
     scenes = {ep.scene_id for ep in episodes}
     if len(scenes) < 2:
