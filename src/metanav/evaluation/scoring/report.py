@@ -14,38 +14,9 @@ from typing import Any
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import rundir
 from metanav.evaluation.scoring import failure_causes
+from metanav.evaluation.scoring.formatting import LATENCY_LABELS, ms, num, pct, with_ci
 from metanav.evaluation.scoring.summary import CALL_KEYS, summarize
 from metanav.evaluation.wording import plural
-
-LATENCY_LABELS = {
-    "projection": "Point cloud projection (D1)",
-    "fusion": "Memory fusion (D1)",
-    "scoring": "Unified scoring & penalty (D2)",
-    "vlm": "VLM inference (D2)",
-    "reflection": "Reflection & summary (D3)",
-}
-
-
-def pct(value: float | None, digits: int = 1) -> str:
-    return "–" if value is None else f"{100.0 * value:.{digits}f}"
-
-
-def num(value: float | None, digits: int = 2) -> str:
-    return "–" if value is None else f"{value:.{digits}f}"
-
-
-def with_ci(block: dict[str, Any] | None, scale: float = 100.0) -> str:
-    """``mean [low, high]`` of a headline block, scaled (100 for fractions, 1 for percentages)."""
-    if not block or block.get("mean") is None:
-        return "–"
-    mean, low, high = (block[k] * scale for k in ("mean", "ci_low", "ci_high"))
-    return f"{mean:.1f} [{low:.1f}, {high:.1f}]"
-
-
-def ms(value: float | None) -> str:
-    if value is None:
-        return "–"
-    return f"{value / 1000.0:.2f} s" if value >= 1000.0 else f"{value:.1f} ms"
 
 
 def _headline_table(s: dict[str, Any]) -> list[str]:

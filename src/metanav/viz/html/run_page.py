@@ -21,21 +21,12 @@ from typing import Any
 
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import rundir
+from metanav.evaluation.scoring.formatting import LATENCY_LABELS, ms, num, pct, with_ci
 from metanav.evaluation.wording import plural
 from metanav.viz import files
 from metanav.viz.html.render import render_page
 
 PAGE_FILE = "report.html"
-
-# Paper Table 6 rows, in the paper's words.
-LATENCY_LABELS = {
-    "projection": "Point cloud projection (D1)",
-    "fusion": "Memory fusion (D1)",
-    "scoring": "Unified scoring & penalty (D2)",
-    "vlm": "VLM inference (D2)",
-    "reflection": "Reflection & summary (D3)",
-}
-
 
 # --------------------------------------------------------------------------------------------------
 # Reading a folder (read-only)
@@ -212,8 +203,6 @@ def subtask_data(out_dir: Path, record: SubtaskRecord, offset: int) -> dict[str,
 
 def _rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
     """Server-side rendered headline tables (plain HTML even without JavaScript)."""
-    from metanav.evaluation.scoring.report import ms, num, pct, with_ci
-
     h = summary.get("headline", {})
     headline = []
     for key, label, scale in (

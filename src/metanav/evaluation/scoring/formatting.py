@@ -1,0 +1,42 @@
+"""How scores are printed in ``report.md`` and ``report.html``: percentages, bootstrap CIs, latencies.
+
+The Markdown report (:mod:`metanav.evaluation.scoring.report`) and the run page
+(:mod:`metanav.viz.html.run_page`) print the same numbers the same way. The helpers live here, apart
+from both, because the report writes the run page: the page taking them from the report would make
+the two import each other. ``–`` stands for a number a run does not have.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+# Paper Table 6 rows, in the paper's words.
+LATENCY_LABELS = {
+    "projection": "Point cloud projection (D1)",
+    "fusion": "Memory fusion (D1)",
+    "scoring": "Unified scoring & penalty (D2)",
+    "vlm": "VLM inference (D2)",
+    "reflection": "Reflection & summary (D3)",
+}
+
+
+def pct(value: float | None, digits: int = 1) -> str:
+    return "–" if value is None else f"{100.0 * value:.{digits}f}"
+
+
+def num(value: float | None, digits: int = 2) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
+def with_ci(block: dict[str, Any] | None, scale: float = 100.0) -> str:
+    """``mean [low, high]`` of a headline block, scaled (100 for fractions, 1 for percentages)."""
+    if not block or block.get("mean") is None:
+        return "–"
+    mean, low, high = (block[k] * scale for k in ("mean", "ci_low", "ci_high"))
+    return f"{mean:.1f} [{low:.1f}, {high:.1f}]"
+
+
+def ms(value: float | None) -> str:
+    if value is None:
+        return "–"
+    return f"{value / 1000.0:.2f} s" if value >= 1000.0 else f"{value:.1f} ms"
