@@ -17,8 +17,8 @@ import metanav
 ROOT = Path(metanav.__file__).resolve().parent
 
 
-def _module_name(path: Path) -> str:
-    rel = path.relative_to(ROOT.parent).with_suffix("")
+def _module_name(path: Path, root: Path = ROOT) -> str:
+    rel = path.relative_to(root.parent).with_suffix("")
     parts = list(rel.parts)
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
@@ -65,7 +65,7 @@ def _imports(tree: ast.AST, module: str, is_package: bool) -> set[str]:
 
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
     """module -> the modules of the package it imports (edges to names that are no module dropped)."""
-    paths = {(_module_name(p)): p for p in sorted(root.rglob("*.py"))}
+    paths = {_module_name(p, root): p for p in sorted(root.rglob("*.py"))}
     graph: dict[str, set[str]] = {}
     for module, path in paths.items():
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
