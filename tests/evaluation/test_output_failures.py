@@ -14,9 +14,9 @@ from pathlib import Path
 import evalfakes as F
 
 from metanav.config import load_config
-from metanav.evaluation import optional_outputs, rundir
-from metanav.evaluation.harness import run_evaluation
-from metanav.evaluation.optional_outputs import OutputFailure, OutputGuard
+from metanav.evaluation.run import optional_outputs, rundir
+from metanav.evaluation.run.harness import run_evaluation
+from metanav.evaluation.run.optional_outputs import OutputFailure, OutputGuard
 
 VOLATILE = ("wall_s", "model_ms")
 

@@ -19,24 +19,15 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from metanav.evaluation import rundir
-from metanav.evaluation.optional_outputs import failure_lines
 from metanav.evaluation.records import SubtaskRecord
+from metanav.evaluation.run import rundir
+from metanav.evaluation.run.optional_outputs import failure_lines
+from metanav.evaluation.scoring.formatting import LATENCY_LABELS, ms, num, pct, with_ci
 from metanav.evaluation.wording import plural
 from metanav.viz import files
 from metanav.viz.html.render import render_page
 
 PAGE_FILE = "report.html"
-
-# Paper Table 6 rows, in the paper's words.
-LATENCY_LABELS = {
-    "projection": "Point cloud projection (D1)",
-    "fusion": "Memory fusion (D1)",
-    "scoring": "Unified scoring & penalty (D2)",
-    "vlm": "VLM inference (D2)",
-    "reflection": "Reflection & summary (D3)",
-}
-
 
 # --------------------------------------------------------------------------------------------------
 # Reading a folder (read-only)
@@ -46,7 +37,7 @@ LATENCY_LABELS = {
 def read_records(path: Path) -> tuple[list[SubtaskRecord], list[str]]:
     """Every readable record of ``episodes.jsonl`` and one line per problem; never rewrites the log.
 
-    Unlike :func:`metanav.evaluation.rundir.load_finished` (which repairs the log before a resume),
+    Unlike :func:`metanav.evaluation.run.rundir.load_finished` (which repairs the log before a resume),
     the page only reads: a torn last line or a bad line is skipped and named.
     """
     path = Path(path)
@@ -215,8 +206,6 @@ def subtask_data(out_dir: Path, record: SubtaskRecord, offset: int) -> dict[str,
 
 def _rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
     """Server-side rendered headline tables (plain HTML even without JavaScript)."""
-    from metanav.evaluation.report import ms, num, pct, with_ci
-
     h = summary.get("headline", {})
     headline = []
     for key, label, scale in (

@@ -8,13 +8,13 @@
 2. prepares the run folder (a folder holding a different config is an error) and reads back the
    episodes a killed run already finished;
 3. runs the missing ones on ``eval.workers`` workers — in process for one, a fork-server process
-   pool (workers pinned to their share of the cores: ``metanav.evaluation.workers``), or Ray
+   pool (workers pinned to their share of the cores: ``metanav.evaluation.run.workers``), or Ray
    actors — each worker building its own environment and reasoning backend and a
    fresh agent per episode, seeded from ``(eval.seed, episode index)`` so results do not depend on
    which worker ran what;
 4. has each worker append an episode's records to ``episodes.jsonl`` as soon as it finishes, before
    drawing its pictures (a failing picture is recorded in ``output_failures.jsonl``, never fatal:
-   ``metanav.evaluation.optional_outputs``), then writes ``summary.json``, ``report.md`` and the plots.
+   ``metanav.evaluation.run.optional_outputs``), then writes ``summary.json``, ``report.md`` and the plots.
 """
 
 from __future__ import annotations
@@ -31,12 +31,13 @@ import numpy as np
 
 from metanav.config import ConfigError, MetaNavConfig
 from metanav.envs.config import check_motion
-from metanav.evaluation import optional_outputs, rundir
-from metanav.evaluation import workers as worker_setup
-from metanav.evaluation.optional_outputs import OutputGuard
-from metanav.evaluation.protocols import check_protocol
 from metanav.evaluation.records import SubtaskRecord
-from metanav.evaluation.runner import JudgeFn, episode_key, goal_points, run_episode
+from metanav.evaluation.run import optional_outputs, rundir
+from metanav.evaluation.run import workers as worker_setup
+from metanav.evaluation.run.benchmark_files import load_benchmark_files
+from metanav.evaluation.run.optional_outputs import OutputGuard
+from metanav.evaluation.run.runner import JudgeFn, episode_key, goal_points, run_episode
+from metanav.evaluation.scoring.protocols import check_protocol
 from metanav.types import Episode
 
 BENCHMARKS = ("goat", "ovon", "eqa")
@@ -97,25 +98,6 @@ def load_episodes(config: MetaNavConfig) -> list[Episode]:
     return load_benchmark_files(str(e.benchmark), str(e.data))[:n]
 
 
-def load_benchmark_files(benchmark: str, data: str) -> list[Episode]:
-    """Every episode of the real benchmark files at ``data`` (all their scenes)."""
-    if benchmark == "goat":
-        from metanav.benchmarks.goat import load_goat
-
-        episodes = load_goat(data)
-    elif benchmark == "ovon":
-        from metanav.benchmarks.ovon import load_ovon
-
-        episodes = load_ovon(data)
-    else:
-        from metanav.benchmarks.aeqa import load_aeqa
-
-        episodes = load_aeqa(data)
-    if not episodes:
-        raise ConfigError(f"no {benchmark} episodes found in {data}")
-    return list(episodes)
-
-
 # --------------------------------------------------------------------------------------------------
 # What each worker builds
 # --------------------------------------------------------------------------------------------------
@@ -136,7 +118,7 @@ class DefaultFactory:
 
     def preflight(self, config: MetaNavConfig) -> None:
         """Fail before any episode runs when the chosen environment cannot be built here."""
-        from metanav.evaluation.vocabulary import benchmark_vocabulary
+        from metanav.evaluation.run.vocabulary import benchmark_vocabulary
 
         benchmark_vocabulary(config)  # a missing or empty vocabulary file fails here, once
         if env_kind(config) == "habitat":
@@ -176,7 +158,7 @@ class DefaultFactory:
 
     def make_agent(self, config: MetaNavConfig, env: Any, backend: Any, seed: int) -> Any:
         from metanav.agent import build_agent
-        from metanav.evaluation.vocabulary import benchmark_vocabulary
+        from metanav.evaluation.run.vocabulary import benchmark_vocabulary
         from metanav.perception import build_perception
 
         # two channels: the semantic sensor's id -> category table (gt perception names ids with it)
@@ -242,7 +224,7 @@ class EpisodeWorker:
         # answered (no shared cache, memory or prompt state). Built only where there is something to judge.
         self.judge_backend = factory.make_backend(config) if str(config.eval.benchmark) == "eqa" else None
         self.judge = backend_judge(self.judge_backend)
-        from metanav.evaluation.version import code_fingerprint
+        from metanav.evaluation.run.version import code_fingerprint
 
         self.code_version = code_fingerprint()
 
@@ -434,9 +416,9 @@ def run_evaluation(
     ``label`` names the configuration in reports (default ``config.agent.name``);
     ``episodes_version`` is the code fingerprint when ``episodes`` were made (default: now).
     """
-    from metanav.evaluation.progress import Progress
-    from metanav.evaluation.report import write_outputs
-    from metanav.evaluation.version import current_fingerprint
+    from metanav.evaluation.run.progress import Progress
+    from metanav.evaluation.run.version import current_fingerprint
+    from metanav.evaluation.scoring.report import write_outputs
 
     check_eval_settings(config)
     out = Path(out_dir)
@@ -476,7 +458,7 @@ def run_evaluation(
     )
     extra: dict[str, Any] = {}
     if config.eval.benchmark == "eqa" and config.agent.name != "blind":  # OpenEQA's blind row beside it
-        from metanav.evaluation.blind import blind_llm_match
+        from metanav.evaluation.scoring.blind import blind_llm_match
 
         extra["blind_llm_match"] = blind_llm_match(config, episode_list, factory.make_backend)
     return write_outputs(out, config, records, label or config.agent.name, episodes_version, extra=extra)
