@@ -13,6 +13,7 @@ from pathlib import Path
 
 import evalfakes as F
 
+from metanav.commands.view import prepare_page
 from metanav.config import load_config
 from metanav.evaluation.run import optional_outputs, rundir
 from metanav.evaluation.run.harness import run_evaluation
@@ -52,6 +53,8 @@ def test_a_drawer_failing_inside_workers_loses_no_record(tmp_path):
     report = (broken / rundir.REPORT_FILE).read_text()
     assert "Warnings: outputs not written" in report and "episode 3 (fake/room|3): episode map was not written" in report
     assert (broken / "report.html").is_file()
+    kept = [f for f in failures if f["output"].startswith("episode map inputs")]
+    assert len(kept) == 4 and all("Python objects" in f["error"] for f in kept)  # a corrupt map cannot be kept either
     logged = optional_outputs.read_failures(broken)
     assert len(logged) == len(failures)  # the per-episode log holds them for a resume or a grown run
     assert json.loads((clean / rundir.SUMMARY_FILE).read_text())["output_failures"] == []
@@ -76,6 +79,17 @@ def test_records_are_on_disk_before_any_picture_is_drawn(tmp_path, monkeypatch):
     failures = json.loads((out / rundir.SUMMARY_FILE).read_text())["output_failures"]
     assert [f["error"].split(" (at ")[0] for f in failures] == ["RuntimeError: drawer broke"] * 3
 
+    # the inputs of each map were kept; view --rebuild draws the maps from them with the drawer mended
+    monkeypatch.undo()
+    pictures = out / rundir.PICTURES_DIR
+    assert len(list(pictures.glob("*_map_inputs.npz"))) == 3 and not list(pictures.glob("*_map.png"))
+    (pictures / "0002_room_2_map_inputs.npz").write_bytes(b"not an npz")  # one of them corrupt
+    prepare_page(out, rebuild=True)
+    assert sorted(p.name for p in pictures.glob("*_map.png")) == ["0000_room_0_map.png", "0001_room_1_map.png"]
+    assert [p.name for p in pictures.glob("*_map_inputs.npz")] == ["0002_room_2_map_inputs.npz"]  # kept: not drawn
+    page = (out / "report.html").read_text()
+    assert page.count("drawn since by metanav view --rebuild") == 2 and page.count("not written: episode 2") == 1
+
 
 def test_failures_of_an_earlier_part_of_a_run_survive_a_resume(tmp_path):
     out = tmp_path / "run"
@@ -84,7 +98,8 @@ def test_failures_of_an_earlier_part_of_a_run_survive_a_resume(tmp_path):
                    episodes=F.make_goat_episodes(2), factory=factory)
     summary = run_evaluation(_config("eval.pictures=-1", "eval.videos=0", "eval.episodes=3"), out,
                              episodes=F.make_goat_episodes(3), factory=factory)
-    assert sorted(f["episode_index"] for f in summary["output_failures"]) == [0, 1, 2]
+    maps = [f["episode_index"] for f in summary["output_failures"] if f["output"] == "episode map"]
+    assert sorted(maps) == [0, 1, 2]
 
 
 def test_the_guard_records_one_line_and_lets_interrupts_through(capsys):

@@ -24,7 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=int, default=8000, metavar="P",
                         help="port on 127.0.0.1 (default 8000; 0 picks a free one)")
     parser.add_argument("--rebuild", action="store_true",
-                        help="rebuild report.html from summary.json and episodes.jsonl even if it exists")
+                        help="rebuild report.html from summary.json and episodes.jsonl even if it exists, and draw "
+                             "the episode maps a run could not draw (from the inputs it kept in pictures/)")
 
 
 class _QuietHandler(http.server.SimpleHTTPRequestHandler):
@@ -42,6 +43,11 @@ def prepare_page(folder: Path, rebuild: bool = False) -> Path:
         raise ValueError(f"{folder} is not a folder; give a run folder written by metanav eval")
     page = folder / PAGE_FILE
     has_run = (folder / rundir.EPISODES_FILE).is_file() or (folder / rundir.SUMMARY_FILE).is_file()
+    if has_run and rebuild:
+        from metanav.viz.map_inputs import redraw_saved_maps
+
+        for line in redraw_saved_maps(folder):  # maps a run could not draw, from the inputs it kept
+            print(f"metanav view: {line}", flush=True)
     if has_run and (rebuild or not page.is_file()):
         write_run_page_from_folder(folder)
     if not page.is_file():

@@ -265,6 +265,8 @@ class EpisodeWorker:
         recorder: GuardedRecorder | None,
     ) -> None:
         """The episode's map, goal pictures and video, each on its own: one failing skips only itself."""
+        from metanav.viz import files
+        from metanav.viz.map_inputs import inputs_name, save_map_inputs
         from metanav.viz.topdown import draw_episode_map, episode_stem
         from metanav.viz.video import write_episode_video, write_goal_images
 
@@ -275,8 +277,11 @@ class EpisodeWorker:
         stem = episode_stem(index, episode)
         floor = getattr(self.env, "floor_plan", None)
         plan = guard.attempt("floor plan", floor) if callable(floor) else None
-        guard.attempt("episode map", lambda: draw_episode_map(
-            folder / f"{stem}_map.png", episode, records, agent.snapshot(), floor_plan=plan))
+        snapshot = guard.attempt("agent's map for the episode map", agent.snapshot)
+        if guard.attempt("episode map", draw_episode_map, folder / files.map_name(stem), episode, records, snapshot,
+                         floor_plan=plan) is None:
+            guard.attempt("episode map inputs (kept for metanav view --rebuild)", save_map_inputs,
+                          folder / inputs_name(stem), episode, snapshot, plan)
         guard.attempt("goal images", write_goal_images, folder, stem, self.env, episode)
         if recorder is not None and not recorder.broken:
             guard.attempt("episode video", write_episode_video, folder, stem, recorder.recorder,

@@ -130,12 +130,17 @@ def failure_dicts(failures: Sequence[OutputFailure]) -> list[dict[str, Any]]:
     return [f.to_dict() for f in ordered]
 
 
-def failure_lines(summary: dict[str, Any]) -> list[str]:
-    """One line per failed output a summary lists (``output_failures``), for the reports and the page."""
-    lines = []
+def failures_of(summary: dict[str, Any]) -> list[OutputFailure]:
+    """The failed outputs a summary lists (``output_failures``); an unreadable entry is skipped."""
+    failures = []
     for item in summary.get("output_failures") or []:
         try:
-            lines.append(OutputFailure.from_dict(item).describe())
+            failures.append(OutputFailure.from_dict(item))
         except TypeError:
             continue
-    return lines
+    return failures
+
+
+def failure_lines(summary: dict[str, Any]) -> list[str]:
+    """One line per failed output a summary lists, for the reports."""
+    return [f.describe() for f in failures_of(summary)]

@@ -21,7 +21,7 @@ from typing import Any
 
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import rundir
-from metanav.evaluation.run.optional_outputs import failure_lines
+from metanav.evaluation.run.optional_outputs import failures_of
 from metanav.evaluation.scoring.formatting import LATENCY_LABELS, ms, num, pct, with_ci
 from metanav.evaluation.wording import plural
 from metanav.viz import files
@@ -291,6 +291,20 @@ def build_run_data(out_dir: Path, summary: dict[str, Any], records: Sequence[Sub
     return {"benchmark": summary.get("benchmark", records[0].benchmark if records else ""), "subtasks": subtasks}
 
 
+def _failure_notices(out_dir: Path, summary: dict[str, Any]) -> list[str]:
+    """One notice per output the run could not write; an episode map drawn since (``metanav view
+    --rebuild``) says so instead."""
+    notices = []
+    for failure in failures_of(summary):
+        drawn_since = False
+        if failure.output == "episode map" and failure.episode_index is not None and failure.episode_key:
+            scene, _, episode_id = failure.episode_key.partition("|")
+            stem = files.stem_for(failure.episode_index, scene, episode_id)
+            drawn_since = (out_dir / rundir.PICTURES_DIR / files.map_name(stem)).is_file()
+        notices.append(("drawn since by metanav view --rebuild: " if drawn_since else "not written: ") + failure.describe())
+    return notices
+
+
 def write_run_page(
     out_dir: Path, summary: dict[str, Any], records: Sequence[SubtaskRecord], problems: Sequence[str] = ()
 ) -> Path:
@@ -308,7 +322,7 @@ def write_run_page(
             f"{len(missing_maps)} of {plural(episodes, 'episode')} have no map picture (eval.pictures=N draws "
             f"the first N), e.g. {missing_maps[0]}"
         )
-    notices += [f"not written: {line}" for line in failure_lines(summary)]
+    notices += _failure_notices(out_dir, summary)
     is_eqa = data["benchmark"] == "eqa"
     title = f"{str(summary.get('benchmark', data['benchmark'])).upper()} — {summary.get('agent', 'run')}"
     html = render_page(
