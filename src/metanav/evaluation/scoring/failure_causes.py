@@ -386,5 +386,5 @@ def markdown_table(counts: dict[str, Any]) -> list[str]:
         per = [str(counts["per_goal_type"][t].get(cause, 0)) for t in types]
         lines.append(f"| {cause.replace('_', ' ')} | {n} | " + " | ".join(per) + (" |" if per else ""))
     lines += ["", (f"{counts.get('failed_subtasks', 0)} failed subtasks, one cause each: the first that holds "
-                   "in the order of the table (evaluation/failure_causes.py says what each means).")]
+                   "in the order of the table (evaluation/scoring/failure_causes.py says what each means).")]
     return lines
