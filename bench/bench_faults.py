@@ -37,7 +37,7 @@ import numpy as np
 from metanav.cli import main
 from metanav.reasoning.base import FrontierScoringRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.openai_backend import OpenAIBackend
+from metanav.reasoning.openai.backend import OpenAIBackend
 from metanav.types import FrontierRegion, GoalType, Instruction
 
 ROOT = Path(__file__).resolve().parents[1]

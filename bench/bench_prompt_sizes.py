@@ -25,8 +25,8 @@ from typing import Any, ClassVar
 
 from metanav.config import load_config
 from metanav.evaluation.run.harness import DefaultFactory, run_evaluation
-from metanav.reasoning.offline import OfflineBackend
-from metanav.reasoning.openai_backend import OpenAIBackend
+from metanav.reasoning.offline.backend import OfflineBackend
+from metanav.reasoning.openai.backend import OpenAIBackend
 
 TOKENS_PER_IMAGE = 255  # GPT-4o, 360x360 image, high detail: 85 base + 170 for one 512-px tile
 CHARS_PER_TOKEN = 4.0

@@ -110,7 +110,7 @@ def _child_steps(args: argparse.Namespace) -> None:
     from metanav.evaluation.run.harness import load_episodes, run_evaluation
     from metanav.mapping.memory import SpatialMemory
     from metanav.planning.planner import FrontierPlanner
-    from metanav.reasoning.offline import Embedder, OfflineBackend
+    from metanav.reasoning.offline.backend import Embedder, OfflineBackend
 
     cfg = load_config("fast", "metanav", [
         "eval.benchmark=goat", f"eval.episodes={args.episodes}", f"agent.max_steps={args.max_steps}",
@@ -179,7 +179,7 @@ def _child_steps(args: argparse.Namespace) -> None:
 LIBRARY_CALLS = {
     "Open3D ray cast (the views)": ("metanav.sim.render", "Renderer", "cast"),
     "OpenCV SIFT features (image goals)": ("metanav.perception.image_goal", "ImageGoalMatcher", "_features"),
-    "MiniLM forward passes (torch)": ("metanav.reasoning.offline", "Embedder", "_encode"),
+    "MiniLM forward passes (torch)": ("metanav.reasoning.offline.backend", "Embedder", "_encode"),
 }
 
 
@@ -241,7 +241,7 @@ def _child_workers(args: argparse.Namespace) -> None:
 def _ready_report() -> dict[str, float]:
     """Run in a pool worker: load the model if the initialiser did not, and say how old the
     process is (its start-up: process start → ready)."""
-    from metanav.reasoning.offline import Embedder
+    from metanav.reasoning.offline.backend import Embedder
 
     Embedder.shared()._load()
     with open("/proc/self/stat", encoding="ascii") as fh:

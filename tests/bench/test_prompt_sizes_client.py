@@ -9,7 +9,7 @@ from pathlib import Path
 
 from metanav.reasoning.base import SummaryRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.openai_backend import OpenAIBackend
+from metanav.reasoning.openai.backend import OpenAIBackend
 from metanav.types import GoalType, Instruction
 
 BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_prompt_sizes.py"

@@ -20,7 +20,7 @@ from metanav.reasoning.base import (
 )
 from metanav.reasoning.cache import ResponseCache, request_key
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.images import decode_data_url, encode_image
+from metanav.reasoning.openai.images import decode_data_url, encode_image
 from metanav.reasoning.templates import PROMPT_FILES, load_template, render
 from metanav.types import GoalType, Instruction
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.description_cues import color_distances, color_excess, color_word, size_agrees
+from metanav.reasoning.offline.description_cues import color_distances, color_excess, color_word, size_agrees
 from metanav.types import MapObject
 
 

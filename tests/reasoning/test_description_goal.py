@@ -12,8 +12,8 @@ import pytest
 
 from metanav.reasoning.base import FrontierScoringRequest, TargetCheckRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.description_goal import parse_description
-from metanav.reasoning.offline import OfflineBackend
+from metanav.reasoning.offline.backend import OfflineBackend
+from metanav.reasoning.offline.description_goal import parse_description
 from metanav.types import GoalType, Instruction
 
 pytestmark = pytest.mark.timeout(120)

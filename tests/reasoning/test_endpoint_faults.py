@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 
 from metanav.evaluation.scoring.summary import fallback_warning
-from metanav.reasoning import openai_backend as ob
 from metanav.reasoning.base import FrontierScoringRequest, ReasoningError, ReflectionRequest, SummaryRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.health import run_preflight
-from metanav.reasoning.openai_backend import OpenAIBackend
+from metanav.reasoning.openai import backend as ob
+from metanav.reasoning.openai.backend import OpenAIBackend
+from metanav.reasoning.openai.health import run_preflight
+from metanav.reasoning.openai.sanitize import REPLACEMENT, clean_text, clean_value, sendable
 from metanav.reasoning.parsing import parse_reflection
-from metanav.reasoning.sanitize import REPLACEMENT, clean_text, clean_value, sendable
 from metanav.types import EpisodicEntry, GoalType, Instruction, Reflection
 
 pytestmark = pytest.mark.timeout(60)

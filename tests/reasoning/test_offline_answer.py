@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from metanav.reasoning.offline_answer import read_state
+from metanav.reasoning.offline.answer import read_state
 from metanav.types import MapObject
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from metanav.reasoning.base import FrontierScoringRequest, TargetCheckRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.offline import Embedder, OfflineBackend
+from metanav.reasoning.offline.backend import Embedder, OfflineBackend
 from metanav.types import GoalType, Instruction
 
 

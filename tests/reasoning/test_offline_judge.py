@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 
 from metanav.reasoning.base import JudgeRequest
-from metanav.reasoning.offline import Embedder
-from metanav.reasoning.offline_judge import OfflineJudge
+from metanav.reasoning.offline.backend import Embedder
+from metanav.reasoning.offline.judge import OfflineJudge
 
 
 @pytest.fixture(scope="module")

@@ -19,8 +19,8 @@ from metanav.reasoning.base import (
     TargetCheckRequest,
 )
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.images import decode_data_url
-from metanav.reasoning.openai_backend import OpenAIBackend, retry_after_s
+from metanav.reasoning.openai.backend import OpenAIBackend, retry_after_s
+from metanav.reasoning.openai.images import decode_data_url
 from metanav.types import EpisodicEntry, GoalType, Instruction, Reflection
 
 pytestmark = pytest.mark.timeout(60)

@@ -39,13 +39,13 @@ def register_backend(name: str, factory: BackendFactory) -> None:
 
 
 def _offline(config: ReasoningConfig) -> ReasoningBackend:
-    from metanav.reasoning.offline import OfflineBackend
+    from metanav.reasoning.offline.backend import OfflineBackend
 
     return OfflineBackend(config)
 
 
 def _openai(config: ReasoningConfig) -> ReasoningBackend:
-    from metanav.reasoning.openai_backend import OpenAIBackend
+    from metanav.reasoning.openai.backend import OpenAIBackend
 
     return OpenAIBackend(config)
 

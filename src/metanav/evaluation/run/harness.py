@@ -132,7 +132,7 @@ class DefaultFactory:
             # A missing key or URL, a dead endpoint or an unknown model fails here, once, before any
             # episode (one listing / 1-token request). The offline backend is skipped: it would load MiniLM twice.
             from metanav.reasoning.base import ReasoningError
-            from metanav.reasoning.health import run_preflight
+            from metanav.reasoning.openai.health import run_preflight
 
             backend = self.make_backend(config)
             try:

@@ -145,7 +145,7 @@ _PRELOAD_BASE = (
 )
 _PRELOAD_EMBEDDED = ("metanav.envs.embedded",)
 # The offline backend's model stack: most of a worker's start-up (torch, transformers, sklearn).
-_PRELOAD_OFFLINE = ("metanav.reasoning.offline", "torch", "sentence_transformers")
+_PRELOAD_OFFLINE = ("metanav.reasoning.offline.backend", "torch", "sentence_transformers")
 
 
 def preload_modules(env_kind: str, backend: str) -> list[str]:

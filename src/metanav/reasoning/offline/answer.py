@@ -29,7 +29,7 @@ import re
 import numpy as np
 
 from metanav.reasoning.base import AnswerRequest
-from metanav.reasoning.offline import (
+from metanav.reasoning.offline.backend import (
     _STOP,
     COLOR_RGB,
     COLOR_WORDS,

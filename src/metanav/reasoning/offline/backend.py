@@ -17,14 +17,14 @@
   ``memory_avoid_weight``, for as long as S_lt keeps them — after they leave the K-window too.
 * **Target check** — the best-matching map object above a threshold (category synonyms through the
   embeddings; for image goals also colour and neighbours). Description goals are parsed first
-  (:mod:`metanav.reasoning.description_goal`): only instances of the head's category are candidates,
+  (:mod:`metanav.reasoning.offline.description_goal`): only instances of the head's category are candidates,
   accepted when the map's cues (CIELAB colour, size against the other instances, named neighbours
   nearby) agree and do not contradict, or after ``description_patience_steps`` of the subtask
   (``description_contradiction_patience_steps`` when they contradict); their frontiers are scored from the head,
   the named neighbours and the room.
 * **Reflection / summary** — :mod:`metanav.reasoning.rules`.
-* **EQA answers** — :mod:`metanav.reasoning.offline_answer` (from the map and the views it is given).
-* **Judge** — :mod:`metanav.reasoning.offline_judge` (deterministic LLM-Match from the three strings).
+* **EQA answers** — :mod:`metanav.reasoning.offline.answer` (from the map and the views it is given).
+* **Judge** — :mod:`metanav.reasoning.offline.judge` (deterministic LLM-Match from the three strings).
 """
 
 from __future__ import annotations
@@ -61,8 +61,8 @@ from metanav.reasoning.base import (
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.description_cues import COLOR_RGB, color_excess, size_agrees
-from metanav.reasoning.description_goal import DescriptionGoal, parse_description
+from metanav.reasoning.offline.description_cues import COLOR_RGB, color_excess, size_agrees
+from metanav.reasoning.offline.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
 
@@ -297,7 +297,7 @@ class InstanceEvidence:
 
     ``colour``: whether its mean colour fits the colours the description gives the head (None: none
     given, or no colour known), from ``colour_excess`` — CIEDE2000 units the named colour lies behind
-    the best colour name of the instance (:func:`~metanav.reasoning.description_cues.color_excess`);
+    the best colour name of the instance (:func:`~metanav.reasoning.offline.description_cues.color_excess`);
     ``size``: whether its box is as the size word says against the other mapped instances of its
     category (None: no size word, no other instance, or too close to tell); ``near`` / ``elsewhere``:
     the named neighbours mapped within the radius of it / mapped only farther away."""
@@ -378,8 +378,8 @@ class OfflineBackend:
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
-        from metanav.reasoning.offline_answer import OfflineAnswerer  # it reuses this module's text helpers
-        from metanav.reasoning.offline_judge import OfflineJudge
+        from metanav.reasoning.offline.answer import OfflineAnswerer  # it reuses this module's text helpers
+        from metanav.reasoning.offline.judge import OfflineJudge
 
         self._subtask_start: dict[tuple[str, int], int] = {}  # (episode, subtask) -> step of its first check
         self._subtask_lock = threading.Lock()
@@ -732,7 +732,7 @@ class OfflineBackend:
         return self._timed("answer", make)
 
     def answer_text(self, request: AnswerRequest) -> tuple[str | None, str]:
-        """(answer or None, how it was derived): :mod:`metanav.reasoning.offline_answer`."""
+        """(answer or None, how it was derived): :mod:`metanav.reasoning.offline.answer`."""
         return self._answerer.answer_text(request)
 
     # ------------------------------------------------------------------------------------- judge
@@ -746,7 +746,7 @@ class OfflineBackend:
         return self._timed("judge", make)
 
     def judge_score(self, request: JudgeRequest) -> tuple[int, str]:
-        """(mark 1..5, why): :mod:`metanav.reasoning.offline_judge`."""
+        """(mark 1..5, why): :mod:`metanav.reasoning.offline.judge`."""
         return self._judge.judge_score(request)
 
 

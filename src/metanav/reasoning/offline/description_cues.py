@@ -1,7 +1,8 @@
 """What a mapped instance's own appearance says about a description: its colour and its size.
 
 Both read only what the semantic map holds for an object — its mean RGB colour and its box — and
-the words the description gives the head (:class:`~metanav.reasoning.description_goal.DescriptionGoal`).
+the words the description gives the head
+(:class:`~metanav.reasoning.offline.description_goal.DescriptionGoal`).
 
 * **Colour** is compared in CIELAB (``skimage.color``), where distances follow what people see,
   after the best brightness factor in [0.45, 1.25]: a mapped mean colour is the object's colour times

@@ -12,7 +12,7 @@ The target check needs this split: taking the first mapped category mentioned an
 as the goal's category makes "the shower near the rug" stop at a rug while no shower is mapped yet.
 The parser knows no object vocabulary — the head comes from sentence structure, so a category it has
 never seen ("parapet", "printer") is still the head; matching it to map categories is the caller's
-job (:mod:`metanav.reasoning.offline`).
+job (:mod:`metanav.reasoning.offline.backend`).
 """
 
 from __future__ import annotations

@@ -3,18 +3,18 @@
 One chat-completions request per logical call (frontier scoring is ONE batched prompt with the
 frontier views attached). Robustness, all bounded and recorded (docs/reasoning.md "Robustness"):
 
-* boundary — every answer is cleaned once on arrival (:mod:`~metanav.reasoning.sanitize`: invalid
+* boundary — every answer is cleaned once on arrival (:mod:`~metanav.reasoning.openai.sanitize`: invalid
   Unicode, control characters, over-long strings and lists), before parsing, memory, prompts, the
   cache or records see it; outgoing messages are made encodable by construction;
 * transport — the ``openai`` client runs with ``max_retries=0`` and hands over the raw body, which
-  :mod:`~metanav.reasoning.wire` classifies (200 error objects, unasked event streams, cut bodies);
+  :mod:`~metanav.reasoning.openai.wire` classifies (200 error objects, unasked event streams, cut bodies);
   only server faults are retried (429 honouring ``Retry-After``, 5xx, 408/409, time-outs, dropped
   connections, bodies that are no completion), up to ``max_retries`` times with exponential backoff
   and jitter; other 4xx are not retried; our-side errors fail the call at once;
-* breaker and time — :class:`~metanav.reasoning.breaker.CircuitBreaker` fails fast after
-  ``breaker_failures`` consecutive failed requests; :class:`~metanav.reasoning.time_budget.ModelTimeBudget`
-  caps model wall time per call and per episode; :meth:`OpenAIBackend.preflight` checks the endpoint
-  and model before the first episode;
+* breaker and time — :class:`~metanav.reasoning.openai.breaker.CircuitBreaker` fails fast after
+  ``breaker_failures`` consecutive failed requests;
+  :class:`~metanav.reasoning.openai.time_budget.ModelTimeBudget` caps model wall time per call and
+  per episode; :meth:`OpenAIBackend.preflight` checks the endpoint and model before the first episode;
 * content — answers are parsed by :mod:`metanav.reasoning.parsing`; an unusable answer is re-asked
   (``max_reasks``) with the parse error, then the kind's documented fallback is returned;
 * budget — ``max_calls`` HTTP requests / ``max_tokens`` tokens per backend (= per run); once spent,
@@ -63,11 +63,14 @@ from metanav.reasoning.base import (
     TargetCheck,
     TargetCheckRequest,
 )
-from metanav.reasoning.breaker import CircuitBreaker
 from metanav.reasoning.cache import ResponseCache, request_key
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.health import check_endpoint
-from metanav.reasoning.images import encode_image
+from metanav.reasoning.openai.breaker import CircuitBreaker
+from metanav.reasoning.openai.health import check_endpoint
+from metanav.reasoning.openai.images import encode_image
+from metanav.reasoning.openai.sanitize import clean_text, clean_value, sendable
+from metanav.reasoning.openai.time_budget import ModelTimeBudget
+from metanav.reasoning.openai.wire import ServerFault, WireCompletion, read_completion
 from metanav.reasoning.parsing import (
     Parsed,
     parse_frontier_scores,
@@ -77,9 +80,6 @@ from metanav.reasoning.parsing import (
     parse_text_field,
 )
 from metanav.reasoning.rules import rule_summary
-from metanav.reasoning.sanitize import clean_text, clean_value, sendable
-from metanav.reasoning.time_budget import ModelTimeBudget
-from metanav.reasoning.wire import ServerFault, WireCompletion, read_completion
 from metanav.types import GoalType, Reflection
 
 log = logging.getLogger(__name__)
@@ -270,7 +270,8 @@ class OpenAIBackend:
         return params
 
     def _send(self, params: dict[str, Any], messages: list[dict[str, Any]], timeout: float) -> WireCompletion:
-        """One HTTP request; the raw body is classified by :func:`~metanav.reasoning.wire.read_completion`."""
+        """One HTTP request; the raw body is classified by
+        :func:`~metanav.reasoning.openai.wire.read_completion`."""
         raw = self._client.chat.completions.with_raw_response.create(messages=messages, timeout=timeout, **params)
         return read_completion(str(raw.headers.get("content-type", "")), raw.http_response.content)
 

@@ -3,7 +3,7 @@
 The OpenAI backend reads the raw response itself (the ``openai`` client's ``with_raw_response``)
 so that every kind of body is classified here, once:
 
-* a chat completion — the text (cleaned by :mod:`metanav.reasoning.sanitize`) and the token usage;
+* a chat completion — the text (cleaned by :mod:`metanav.reasoning.openai.sanitize`) and the token usage;
 * a JSON ``{"error": {...}}`` object sent with status 200 (some proxies and servers do this) — a
   server fault: retried when its code says overload / server error / rate limit (or gives no code),
   not retried when it names a client error (bad model, bad request);
@@ -23,7 +23,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from metanav.reasoning.sanitize import Repairs, decode_body
+from metanav.reasoning.openai.sanitize import Repairs, decode_body
 
 _CLIENT_ERROR_WORDS = ("invalid", "not found", "not_found", "unknown model", "does not exist", "unauthorized",
                        "permission", "bad request", "unsupported")
