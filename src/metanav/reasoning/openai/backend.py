@@ -41,7 +41,6 @@ from typing import Any
 import numpy as np
 import openai
 
-from metanav.reasoning import templates
 from metanav.reasoning.base import (
     FALLBACK_ANSWER,
     UNIFORM_SCORE,
@@ -80,6 +79,16 @@ from metanav.reasoning.parsing import (
     parse_text_field,
 )
 from metanav.reasoning.rules import rule_summary
+from metanav.reasoning.templates import (
+    answer_prompt,
+    judge_prompt,
+    reask_prompt,
+    reflection_prompt,
+    render,
+    scoring_prompt,
+    summary_prompt,
+    target_prompt,
+)
 from metanav.types import GoalType, Reflection
 
 log = logging.getLogger(__name__)
@@ -475,7 +484,7 @@ class OpenAIBackend:
             problems += comp.retried + comp.notes + [parsed.error]
             conversation = conversation + [
                 {"role": "assistant", "content": comp.text},
-                {"role": "user", "content": templates.reask_prompt(parsed.error)},
+                {"role": "user", "content": reask_prompt(parsed.error)},
             ]
         info.status = "fallback"
         info.error = "; ".join(problems)
@@ -501,7 +510,7 @@ class OpenAIBackend:
         return {"type": "image_url", "image_url": {"url": encode_image(image, c.image_size, c.image_format, c.jpeg_quality)}}
 
     def _system(self) -> dict[str, Any]:
-        return {"role": "system", "content": templates.render("system.txt")}
+        return {"role": "system", "content": render("system.txt")}
 
     def _goal_image_parts(self, instruction: Any) -> list[dict[str, Any]]:
         if instruction.goal_type is GoalType.IMAGE and instruction.image is not None:
@@ -518,7 +527,7 @@ class OpenAIBackend:
         ids = request.frontier_ids
         with_views = [f for f in sorted(request.frontiers, key=lambda f: f.region_id) if f.view is not None]
         with_views = with_views[: max(0, int(self.config.max_frontier_images))]
-        prompt = templates.scoring_prompt(request, self.config.context_radius_m, {int(f.region_id) for f in with_views})
+        prompt = scoring_prompt(request, self.config.context_radius_m, {int(f.region_id) for f in with_views})
         parts: list[dict[str, Any]] = [{"type": "text", "text": prompt}, *self._goal_image_parts(request.instruction)]
         for f in with_views:
             parts += [{"type": "text", "text": f"Frontier {f.region_id} view:"}, self._image(f.view)]
@@ -538,7 +547,7 @@ class OpenAIBackend:
 
     def check_target(self, request: TargetCheckRequest) -> TargetCheck:
         views = request.recent_views[-MAX_TARGET_VIEWS:]
-        parts: list[dict[str, Any]] = [{"type": "text", "text": templates.target_prompt(request, len(views))}]
+        parts: list[dict[str, Any]] = [{"type": "text", "text": target_prompt(request, len(views))}]
         parts += self._goal_image_parts(request.instruction)
         parts += [self._image(v) for v in views]
         messages = [self._system(), {"role": "user", "content": parts}]
@@ -554,7 +563,7 @@ class OpenAIBackend:
                           fallback, episode=_episode(request.instruction))
 
     def reflect(self, request: ReflectionRequest) -> ReflectionResult:
-        prompt = templates.reflection_prompt(request, self.config.reflection_visit_radius_m)
+        prompt = reflection_prompt(request, self.config.reflection_visit_radius_m)
         messages = [self._system(), {"role": "user", "content": prompt}]
         fids = [int(f.region_id) for f in request.frontiers]
 
@@ -569,7 +578,7 @@ class OpenAIBackend:
                           episode=_episode(request.instruction))
 
     def summarize(self, request: SummaryRequest) -> SummaryResult:
-        messages = [self._system(), {"role": "user", "content": templates.summary_prompt(request)}]
+        messages = [self._system(), {"role": "user", "content": summary_prompt(request)}]
 
         def build(v: Any, info: CallInfo) -> SummaryResult:
             return SummaryResult(text=v, **vars(info))
@@ -582,7 +591,7 @@ class OpenAIBackend:
 
     def answer(self, request: AnswerRequest) -> AnswerResult:
         views = request.views[:MAX_ANSWER_VIEWS]
-        parts: list[dict[str, Any]] = [{"type": "text", "text": templates.answer_prompt(request, len(views))}]
+        parts: list[dict[str, Any]] = [{"type": "text", "text": answer_prompt(request, len(views))}]
         parts += [self._image(v) for v in views]
         messages = [self._system(), {"role": "user", "content": parts}]
 
@@ -602,7 +611,7 @@ class OpenAIBackend:
             # OpenEQA: a missing answer scores 1 without asking the judge
             return self._finish("judge", time.perf_counter(), CallInfo(attempts=0, error="no answer"), None, None,
                                 False, lambda i: JudgeResult(score=1, **vars(i)))
-        messages = [{"role": "user", "content": templates.judge_prompt(request)}]
+        messages = [{"role": "user", "content": judge_prompt(request)}]
         return self._call(
             "judge",
             self._llm,
