@@ -28,7 +28,8 @@ import numpy as np
 
 from metanav.reasoning.base import FrontierScoringRequest, TargetCheckRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.offline.backend import Embedder, OfflineBackend
+from metanav.reasoning.offline.backend import OfflineBackend
+from metanav.reasoning.offline.embedder import Embedder
 from metanav.reasoning.openai.backend import OpenAIBackend
 from metanav.reasoning.parsing import parse_frontier_scores
 from metanav.types import FrontierRegion, GoalType, Instruction, MapObject

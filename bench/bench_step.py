@@ -103,6 +103,17 @@ def _patch_excluding(cls, name: str, timer: _Timer, inner: _Timer) -> None:
     setattr(cls, name, timed)
 
 
+def _offline_classes() -> tuple[type, type]:
+    """(OfflineBackend, Embedder) of the tree on PYTHONPATH: the children run this checkout and the
+    reference, whose offline backend is still one module (metanav/reasoning/offline.py)."""
+    try:
+        from metanav.reasoning.offline.backend import OfflineBackend
+        from metanav.reasoning.offline.embedder import Embedder
+    except ImportError:  # the reference
+        from metanav.reasoning.offline import Embedder, OfflineBackend
+    return OfflineBackend, Embedder
+
+
 def _child_steps(args: argparse.Namespace) -> None:
     from metanav.agent.metanav import MetaNavAgent
     from metanav.config import load_config
@@ -110,8 +121,8 @@ def _child_steps(args: argparse.Namespace) -> None:
     from metanav.evaluation.run.harness import load_episodes, run_evaluation
     from metanav.mapping.memory import SpatialMemory
     from metanav.planning.planner import FrontierPlanner
-    from metanav.reasoning.offline.backend import Embedder, OfflineBackend
 
+    OfflineBackend, Embedder = _offline_classes()
     cfg = load_config("fast", "metanav", [
         "eval.benchmark=goat", f"eval.episodes={args.episodes}", f"agent.max_steps={args.max_steps}",
         "eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false",
@@ -179,7 +190,7 @@ def _child_steps(args: argparse.Namespace) -> None:
 LIBRARY_CALLS = {
     "Open3D ray cast (the views)": ("metanav.sim.render", "Renderer", "cast"),
     "OpenCV SIFT features (image goals)": ("metanav.perception.image_goal", "ImageGoalMatcher", "_features"),
-    "MiniLM forward passes (torch)": ("metanav.reasoning.offline.backend", "Embedder", "_encode"),
+    "MiniLM forward passes (torch)": ("metanav.reasoning.offline.embedder", "Embedder", "_encode"),
 }
 
 
@@ -241,8 +252,7 @@ def _child_workers(args: argparse.Namespace) -> None:
 def _ready_report() -> dict[str, float]:
     """Run in a pool worker: load the model if the initialiser did not, and say how old the
     process is (its start-up: process start → ready)."""
-    from metanav.reasoning.offline.backend import Embedder
-
+    _, Embedder = _offline_classes()
     Embedder.shared()._load()
     with open("/proc/self/stat", encoding="ascii") as fh:
         start_ticks = int(fh.read().rsplit(")", 1)[1].split()[19])

@@ -9,7 +9,8 @@ import numpy as np
 
 from metanav.reasoning.base import FrontierScoringRequest, TargetCheckRequest
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.offline.backend import Embedder, OfflineBackend
+from metanav.reasoning.offline.backend import OfflineBackend
+from metanav.reasoning.offline.embedder import Embedder
 from metanav.types import GoalType, Instruction
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from metanav.reasoning.base import JudgeRequest
-from metanav.reasoning.offline.backend import Embedder
+from metanav.reasoning.offline.embedder import Embedder
 from metanav.reasoning.offline.judge import OfflineJudge
 
 

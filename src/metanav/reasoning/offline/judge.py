@@ -43,7 +43,7 @@ class OfflineJudge:
     """LLM-Match marks from rules and sentence embeddings (module docstring)."""
 
     def __init__(self, embedder: object) -> None:
-        self.embedder = embedder  # metanav.reasoning.offline.backend.Embedder (similarity(query, texts))
+        self.embedder = embedder  # metanav.reasoning.offline.embedder.Embedder (similarity(query, texts))
 
     def judge_score(self, request: JudgeRequest) -> tuple[int, str]:
         """(mark 1..5, why) for ``request``: the best mark over the reference and extra answers."""
