@@ -403,6 +403,6 @@ def test_question_goals_explore_toward_the_questions_object(backend, kit):
     ins = Instruction(GoalType.QUESTION, "What color is the tv in the living room?")
     res = backend.score_frontiers(FrontierScoringRequest(ins, frontiers, objects))
     assert res.best() == 1  # the frontier by the tv and sofa
-    from metanav.reasoning.offline.backend import question_focus
+    from metanav.reasoning.offline.text import question_focus
 
     assert question_focus("How many pictures are there in the kitchen?") == "pictures kitchen"

@@ -29,15 +29,10 @@ import re
 import numpy as np
 
 from metanav.reasoning.base import AnswerRequest
-from metanav.reasoning.offline.backend import (
+from metanav.reasoning.offline.description_cues import COLOR_RGB
+from metanav.reasoning.offline.text import (
     _STOP,
-    COLOR_RGB,
     COLOR_WORDS,
-    MATERIAL_WORDS,
-    ROOM_NAME_BONUS,
-    ROOM_RADIUS_M,
-    ROOM_TYPES,
-    SUBJECT_MIN_SIM,
     _mentions,
     _shaded_distance,
     _words,
@@ -46,6 +41,15 @@ from metanav.reasoning.offline.backend import (
     question_focus,
 )
 from metanav.types import MapObject
+
+ROOM_RADIUS_M = 3.0  # objects this close share a room when the room is inferred from its contents
+ROOM_TYPES = ("living room", "kitchen", "dining room", "bedroom", "bathroom", "office", "laundry room", "closet", "hallway")
+MATERIAL_WORDS = frozenset(
+    ("wood", "wooden", "metal", "steel", "iron", "fabric", "leather", "glass", "plastic", "marble", "stone", "ceramic",
+     "wicker", "rattan", "velvet")
+)
+ROOM_NAME_BONUS = 0.3  # room inference: the object's own name contains the room's name ("kitchen sink")
+SUBJECT_MIN_SIM = 0.8  # a question's object matched by embedding only (not named) must be this close
 
 # Everyday uses → the categories that serve them (keyword in the question → categories).
 USES: dict[str, tuple[str, ...]] = {

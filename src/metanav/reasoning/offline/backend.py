@@ -56,14 +56,24 @@ from metanav.reasoning.base import (
     SummaryResult,
     TargetCheck,
     TargetCheckRequest,
-    color_name,
     frontier_context,
     goal_text,
 )
 from metanav.reasoning.config import ReasoningConfig
+from metanav.reasoning.offline.answer import OfflineAnswerer
 from metanav.reasoning.offline.description_cues import COLOR_RGB, color_excess, size_agrees
 from metanav.reasoning.offline.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.offline.embedder import Embedder
+from metanav.reasoning.offline.judge import OfflineJudge
+from metanav.reasoning.offline.text import (
+    COLOR_PHRASES,
+    _mentions,
+    _shaded_distance,
+    _words,
+    neighbours,
+    object_color,
+    question_focus,
+)
 from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
 
@@ -73,23 +83,6 @@ SIM_NEUTRAL = 0.38  # typical similarity of the goal to an unrelated household o
 SIM_FLOOR = 0.35
 SIM_CEIL = 0.85
 JUDGE_SIM_FLOOR = 0.45  # judge: content-word similarity below this counts as unrelated (kitchen~bedroom ≈ 0.5)
-NEIGHBOUR_RADIUS_M = 2.0  # objects this close to an object are its "neighbours" in descriptions
-ROOM_RADIUS_M = 3.0  # objects this close share a room when the room is inferred from its contents
-ROOM_TYPES = ("living room", "kitchen", "dining room", "bedroom", "bathroom", "office", "laundry room", "closet", "hallway")
-MATERIAL_WORDS = frozenset(
-    ("wood", "wooden", "metal", "steel", "iron", "fabric", "leather", "glass", "plastic", "marble", "stone", "ceramic",
-     "wicker", "rattan", "velvet")
-)
-ROOM_NAME_BONUS = 0.3  # room inference: the object's own name contains the room's name ("kitchen sink")
-SUBJECT_MIN_SIM = 0.8  # a question's object matched by embedding only (not named) must be this close
-COLOR_WORDS = frozenset(
-    ("white", "black", "grey", "gray", "brown", "beige", "red", "blue", "green", "yellow", "orange", "pink", "purple",
-     "teal", "cream", "silver", "navy", "olive", "gold", "dark", "light")
-)
-_STOP = frozenset(
-    ("a", "an", "the", "of", "to", "in", "on", "at", "is", "are", "was", "were", "be", "this", "that", "there", "it",
-     "its", "with", "and", "or", "for", "by", "from", "what", "which")
-)
 
 
 def calibrate(sim: np.ndarray | float) -> np.ndarray:
@@ -97,30 +90,8 @@ def calibrate(sim: np.ndarray | float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------------------------------
-# Text about map objects
+# Text about map objects (the parts the answerer shares are in metanav.reasoning.offline.text)
 # --------------------------------------------------------------------------------------------------
-
-
-def _words(text: str) -> list[str]:
-    return re.findall(r"[a-z0-9]+", text.lower())
-
-
-def _mentions(text: str, phrase: str) -> int:
-    """Index of the first mention of ``phrase`` (singular or plural) in ``text``, -1 if none."""
-    words = _words(text)
-    target = _words(phrase)
-    if not target:
-        return -1
-    n = len(target)
-    for i in range(len(words) - n + 1):
-        window = words[i : i + n]
-        last = window[-1]
-        if window[:-1] == target[:-1] and last in (target[-1], target[-1] + "s", target[-1] + "es"):
-            return i
-    return -1
-
-
-COLOR_PHRASES = ("dark brown", "light blue", "dark blue", "light green", "dark green", "light grey", "dark grey")
 
 
 COLOR_MATCH_BONUS = 0.1  # instance colour agrees with the colour the goal gives the object
@@ -140,9 +111,10 @@ COLOR_TOLERANCE_RANK = 4  # a colour word "agrees" if it is among the 4 colour w
 def color_agrees(obj: MapObject, wanted: list[str]) -> bool | None:
     """Whether the object's colour fits one of the ``wanted`` colour words; None without information.
 
-    Tolerant on purpose: colour words are ranked by :func:`_shaded_distance` to the object's RGB and
-    the 4 nearest agree — a rendered navy sofa is dark and bluish, so "navy", "blue" and "black" rank
-    near it; "red" does not."""
+    Tolerant on purpose: colour words are ranked by
+    :func:`~metanav.reasoning.offline.text._shaded_distance` to the object's RGB and the 4 nearest
+    agree — a rendered navy sofa is dark and bluish, so "navy", "blue" and "black" rank near it; "red"
+    does not."""
     wanted = [w for w in wanted if w in COLOR_RGB]
     if not wanted:
         return None
@@ -157,13 +129,6 @@ def color_agrees(obj: MapObject, wanted: list[str]) -> bool | None:
     return any(("grey" if w == "gray" else w) in ranked[:COLOR_TOLERANCE_RANK] for w in wanted)
 
 
-def _shaded_distance(observed: np.ndarray, reference: np.ndarray) -> float:
-    """RGB distance after the best brightness factor in [0.45, 1.25]: a mapped mean colour is the
-    object's colour times the shading, so a beige table in shadow is still beige, not grey."""
-    scale = float(np.clip(observed @ reference / max(float(reference @ reference), 1e-9), 0.45, 1.25))
-    return float(np.sum((observed - scale * reference) ** 2))
-
-
 def colors_before(goal: str, category: str, window: int = 3) -> list[str]:
     """Colour words among the ``window`` words before the first mention of ``category`` in ``goal``."""
     at = _mentions(goal, category)
@@ -174,27 +139,6 @@ def colors_before(goal: str, category: str, window: int = 3) -> list[str]:
     two = [c for c in COLOR_PHRASES if _mentions(text, c) >= 0]
     one = [w for w in words if w in COLOR_RGB and not any(w in c.split() for c in two)]
     return two + one
-
-
-def object_color(obj: MapObject) -> str:
-    """The colour the description names (two-word colours first), else the name of the mean colour."""
-    text = obj.description.lower()
-    found = [(pos, -len(c), c) for c in COLOR_PHRASES if (pos := _mentions(text, c)) >= 0]
-    found += [(i, -len(w), w) for i, w in enumerate(_words(text)) if w in COLOR_WORDS and w not in ("dark", "light")]
-    if found:
-        return min(found)[2]
-    return color_name(obj.mean_color) if tuple(obj.mean_color) != (0, 0, 0) else ""
-
-
-def neighbours(obj: MapObject, objects: list[MapObject], radius_m: float = NEIGHBOUR_RADIUS_M) -> list[MapObject]:
-    out = []
-    for o in objects:
-        if o.object_id != obj.object_id:
-            d = float(np.linalg.norm((o.centroid - obj.centroid)[[0, 2]]))
-            if d <= radius_m:
-                out.append((d, o))
-    out.sort(key=lambda t: (t[0], t[1].object_id))
-    return [o for _, o in out]
 
 
 def object_text(obj: MapObject, objects: list[MapObject]) -> str:
@@ -294,9 +238,6 @@ class OfflineBackend:
         self.config = config
         self.ledger = CallLedger()
         self.embedder = embedder or Embedder.shared()
-        from metanav.reasoning.offline.answer import OfflineAnswerer  # it reuses this module's text helpers
-        from metanav.reasoning.offline.judge import OfflineJudge
-
         self._subtask_start: dict[tuple[str, int], int] = {}  # (episode, subtask) -> step of its first check
         self._subtask_lock = threading.Lock()
         self._answerer = OfflineAnswerer(self.embedder)
@@ -664,20 +605,6 @@ class OfflineBackend:
     def judge_score(self, request: JudgeRequest) -> tuple[int, str]:
         """(mark 1..5, why): :mod:`metanav.reasoning.offline.judge`."""
         return self._judge.judge_score(request)
-
-
-QUESTION_WORDS = frozenset(
-    ("how", "many", "much", "color", "colour", "material", "made", "which", "where", "who", "why", "when",
-     "anywhere", "house", "home", "does", "do", "can", "has", "have", "top", "kind", "type")
-)
-
-
-def question_focus(question: str) -> str:
-    """The content words of a question ("How many pictures are there in the kitchen?" → "pictures
-    kitchen"): what exploration should look for, without the question's template words, whose
-    similarity to every object would blur the scores."""
-    words = [w for w in _words(question) if w not in _STOP and w not in QUESTION_WORDS]
-    return " ".join(words) or question
 
 
 def _try_ids(refl: Reflection | None) -> set[int]:
