@@ -23,7 +23,8 @@
   nearby) agree and do not contradict, or after ``description_patience_steps`` of the subtask
   (``description_contradiction_patience_steps`` when they contradict); their frontiers are scored from the head,
   the named neighbours and the room.
-* **Reflection / summary** — :mod:`metanav.reasoning.rules`.
+* **Reflection** — :mod:`metanav.reasoning.offline.reflection`; **summary** —
+  :mod:`metanav.reasoning.rules` (the rule the OpenAI backend falls back to as well).
 * **EQA answers** — :mod:`metanav.reasoning.offline.answer` (from the map and the views it is given).
 * **Judge** — :mod:`metanav.reasoning.offline.judge` (deterministic LLM-Match from the three strings).
 """
@@ -65,6 +66,7 @@ from metanav.reasoning.offline.description_cues import COLOR_RGB, color_excess, 
 from metanav.reasoning.offline.description_goal import DescriptionGoal, parse_description
 from metanav.reasoning.offline.embedder import Embedder
 from metanav.reasoning.offline.judge import OfflineJudge
+from metanav.reasoning.offline.reflection import rule_reflection
 from metanav.reasoning.offline.text import (
     COLOR_PHRASES,
     _mentions,
@@ -74,7 +76,7 @@ from metanav.reasoning.offline.text import (
     object_color,
     question_focus,
 )
-from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_reflection, rule_summary
+from metanav.reasoning.rules import REACHED_M, memory_dead_ends, rule_summary
 from metanav.types import GoalType, MapObject, Reflection
 
 # Calibration of MiniLM cosine similarity to a relevance in [0, 1]: household words share ~0.35-0.45
