@@ -3,18 +3,18 @@
 One chat-completions request per logical call (frontier scoring is ONE batched prompt with the
 frontier views attached). Robustness, all bounded and recorded (docs/reasoning.md "Robustness"):
 
-* boundary — every answer is cleaned once on arrival (:mod:`~metanav.reasoning.sanitize`: invalid
+* boundary — every answer is cleaned once on arrival (:mod:`~metanav.reasoning.openai.sanitize`: invalid
   Unicode, control characters, over-long strings and lists), before parsing, memory, prompts, the
   cache or records see it; outgoing messages are made encodable by construction;
 * transport — the ``openai`` client runs with ``max_retries=0`` and hands over the raw body, which
-  :mod:`~metanav.reasoning.wire` classifies (200 error objects, unasked event streams, cut bodies);
+  :mod:`~metanav.reasoning.openai.wire` classifies (200 error objects, unasked event streams, cut bodies);
   only server faults are retried (429 honouring ``Retry-After``, 5xx, 408/409, time-outs, dropped
   connections, bodies that are no completion), up to ``max_retries`` times with exponential backoff
   and jitter; other 4xx are not retried; our-side errors fail the call at once;
-* breaker and time — :class:`~metanav.reasoning.breaker.CircuitBreaker` fails fast after
-  ``breaker_failures`` consecutive failed requests; :class:`~metanav.reasoning.time_budget.ModelTimeBudget`
-  caps model wall time per call and per episode; :meth:`OpenAIBackend.preflight` checks the endpoint
-  and model before the first episode;
+* breaker and time — :class:`~metanav.reasoning.openai.breaker.CircuitBreaker` fails fast after
+  ``breaker_failures`` consecutive failed requests;
+  :class:`~metanav.reasoning.openai.time_budget.ModelTimeBudget` caps model wall time per call and
+  per episode; :meth:`OpenAIBackend.preflight` checks the endpoint and model before the first episode;
 * content — answers are parsed by :mod:`metanav.reasoning.parsing`; an unusable answer is re-asked
   (``max_reasks``) with the parse error, then the kind's documented fallback is returned;
 * budget — ``max_calls`` HTTP requests / ``max_tokens`` tokens per backend (= per run); once spent,
@@ -41,7 +41,6 @@ from typing import Any
 import numpy as np
 import openai
 
-from metanav.reasoning import templates
 from metanav.reasoning.base import (
     FALLBACK_ANSWER,
     UNIFORM_SCORE,
@@ -63,11 +62,14 @@ from metanav.reasoning.base import (
     TargetCheck,
     TargetCheckRequest,
 )
-from metanav.reasoning.breaker import CircuitBreaker
 from metanav.reasoning.cache import ResponseCache, request_key
 from metanav.reasoning.config import ReasoningConfig
-from metanav.reasoning.health import check_endpoint
-from metanav.reasoning.images import encode_image
+from metanav.reasoning.openai.breaker import CircuitBreaker
+from metanav.reasoning.openai.health import check_endpoint
+from metanav.reasoning.openai.images import encode_image
+from metanav.reasoning.openai.sanitize import clean_text, clean_value, sendable
+from metanav.reasoning.openai.time_budget import ModelTimeBudget
+from metanav.reasoning.openai.wire import ServerFault, WireCompletion, read_completion
 from metanav.reasoning.parsing import (
     Parsed,
     parse_frontier_scores,
@@ -77,9 +79,16 @@ from metanav.reasoning.parsing import (
     parse_text_field,
 )
 from metanav.reasoning.rules import rule_summary
-from metanav.reasoning.sanitize import clean_text, clean_value, sendable
-from metanav.reasoning.time_budget import ModelTimeBudget
-from metanav.reasoning.wire import ServerFault, WireCompletion, read_completion
+from metanav.reasoning.templates import (
+    answer_prompt,
+    judge_prompt,
+    reask_prompt,
+    reflection_prompt,
+    render,
+    scoring_prompt,
+    summary_prompt,
+    target_prompt,
+)
 from metanav.types import GoalType, Reflection
 
 log = logging.getLogger(__name__)
@@ -270,7 +279,8 @@ class OpenAIBackend:
         return params
 
     def _send(self, params: dict[str, Any], messages: list[dict[str, Any]], timeout: float) -> WireCompletion:
-        """One HTTP request; the raw body is classified by :func:`~metanav.reasoning.wire.read_completion`."""
+        """One HTTP request; the raw body is classified by
+        :func:`~metanav.reasoning.openai.wire.read_completion`."""
         raw = self._client.chat.completions.with_raw_response.create(messages=messages, timeout=timeout, **params)
         return read_completion(str(raw.headers.get("content-type", "")), raw.http_response.content)
 
@@ -474,7 +484,7 @@ class OpenAIBackend:
             problems += comp.retried + comp.notes + [parsed.error]
             conversation = conversation + [
                 {"role": "assistant", "content": comp.text},
-                {"role": "user", "content": templates.reask_prompt(parsed.error)},
+                {"role": "user", "content": reask_prompt(parsed.error)},
             ]
         info.status = "fallback"
         info.error = "; ".join(problems)
@@ -500,7 +510,7 @@ class OpenAIBackend:
         return {"type": "image_url", "image_url": {"url": encode_image(image, c.image_size, c.image_format, c.jpeg_quality)}}
 
     def _system(self) -> dict[str, Any]:
-        return {"role": "system", "content": templates.render("system.txt")}
+        return {"role": "system", "content": render("system.txt")}
 
     def _goal_image_parts(self, instruction: Any) -> list[dict[str, Any]]:
         if instruction.goal_type is GoalType.IMAGE and instruction.image is not None:
@@ -517,7 +527,7 @@ class OpenAIBackend:
         ids = request.frontier_ids
         with_views = [f for f in sorted(request.frontiers, key=lambda f: f.region_id) if f.view is not None]
         with_views = with_views[: max(0, int(self.config.max_frontier_images))]
-        prompt = templates.scoring_prompt(request, self.config.context_radius_m, {int(f.region_id) for f in with_views})
+        prompt = scoring_prompt(request, self.config.context_radius_m, {int(f.region_id) for f in with_views})
         parts: list[dict[str, Any]] = [{"type": "text", "text": prompt}, *self._goal_image_parts(request.instruction)]
         for f in with_views:
             parts += [{"type": "text", "text": f"Frontier {f.region_id} view:"}, self._image(f.view)]
@@ -537,7 +547,7 @@ class OpenAIBackend:
 
     def check_target(self, request: TargetCheckRequest) -> TargetCheck:
         views = request.recent_views[-MAX_TARGET_VIEWS:]
-        parts: list[dict[str, Any]] = [{"type": "text", "text": templates.target_prompt(request, len(views))}]
+        parts: list[dict[str, Any]] = [{"type": "text", "text": target_prompt(request, len(views))}]
         parts += self._goal_image_parts(request.instruction)
         parts += [self._image(v) for v in views]
         messages = [self._system(), {"role": "user", "content": parts}]
@@ -553,7 +563,7 @@ class OpenAIBackend:
                           fallback, episode=_episode(request.instruction))
 
     def reflect(self, request: ReflectionRequest) -> ReflectionResult:
-        prompt = templates.reflection_prompt(request, self.config.reflection_visit_radius_m)
+        prompt = reflection_prompt(request, self.config.reflection_visit_radius_m)
         messages = [self._system(), {"role": "user", "content": prompt}]
         fids = [int(f.region_id) for f in request.frontiers]
 
@@ -568,7 +578,7 @@ class OpenAIBackend:
                           episode=_episode(request.instruction))
 
     def summarize(self, request: SummaryRequest) -> SummaryResult:
-        messages = [self._system(), {"role": "user", "content": templates.summary_prompt(request)}]
+        messages = [self._system(), {"role": "user", "content": summary_prompt(request)}]
 
         def build(v: Any, info: CallInfo) -> SummaryResult:
             return SummaryResult(text=v, **vars(info))
@@ -581,7 +591,7 @@ class OpenAIBackend:
 
     def answer(self, request: AnswerRequest) -> AnswerResult:
         views = request.views[:MAX_ANSWER_VIEWS]
-        parts: list[dict[str, Any]] = [{"type": "text", "text": templates.answer_prompt(request, len(views))}]
+        parts: list[dict[str, Any]] = [{"type": "text", "text": answer_prompt(request, len(views))}]
         parts += [self._image(v) for v in views]
         messages = [self._system(), {"role": "user", "content": parts}]
 
@@ -601,7 +611,7 @@ class OpenAIBackend:
             # OpenEQA: a missing answer scores 1 without asking the judge
             return self._finish("judge", time.perf_counter(), CallInfo(attempts=0, error="no answer"), None, None,
                                 False, lambda i: JudgeResult(score=1, **vars(i)))
-        messages = [{"role": "user", "content": templates.judge_prompt(request)}]
+        messages = [{"role": "user", "content": judge_prompt(request)}]
         return self._call(
             "judge",
             self._llm,
