@@ -92,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     from metanav.commands.options import interrupted, print_configs
     from metanav.envs.embedded import write_scene_pictures
     from metanav.evaluation.run.harness import load_episodes, run_evaluation
+    from metanav.evaluation.run.optional_outputs import OutputGuard
     from metanav.evaluation.run.rundir import EPISODES_FILE, check_out_path, check_run_dir, load_finished
 
     if args.seed < 0:
@@ -108,7 +109,9 @@ def run(args: argparse.Namespace) -> int:
     check_run_dir(out / "run", config)
     episodes = load_episodes(config)
     house = _house_seed(episodes[0].scene_id)
-    scene_files = write_scene_pictures(out / "scene", house, config) if house is not None else []
+    # the house's pictures are optional: one that fails is a warning line, the episode still runs
+    scene_files = (OutputGuard().attempt("scene pictures", write_scene_pictures, out / "scene", house, config)
+                   if house is not None else None) or []
     print(f"house {episodes[0].scene_id}: {plural(len(episodes[0].subtasks), 'goal')}, ≤ {config.agent.max_steps} steps each; running MetaNav (offline) …")
     try:
         summary = run_evaluation(config, out / "run", episodes=episodes, label=args.agent)
