@@ -15,6 +15,7 @@ from typing import Any
 
 from metanav.config import ConfigError, MetaNavConfig
 from metanav.evaluation.run.harness import Factory, load_episodes, run_evaluation
+from metanav.evaluation.run.optional_outputs import OutputGuard
 from metanav.evaluation.run.rundir import (
     CONFIG_FILE,
     EPISODES_FILE,
@@ -132,8 +133,10 @@ def write_combined(
     write_json(out / EXPERIMENT_FILE, {"kind": kind, "labels": [label for label, _ in rows]})
     table = comparison_table(rows, first_header=first_header)
     by_name = dict(rows)
-    plot_configurations(by_name, out / "sr_spl_by_configuration.png", title=title)
-    plot_calls(by_name, out / "calls_per_episode.png")
+    guard = OutputGuard()  # the plots and the page are optional: each run's records and summary are written
+    guard.attempt("plot of SR/SPL by configuration", plot_configurations, by_name, out / "sr_spl_by_configuration.png",
+                  title=title)
+    guard.attempt("plot of calls per episode", plot_calls, by_name, out / "calls_per_episode.png")
     n = {s["episodes"] for _, s in rows}
     subtasks = {s["subtasks"] for _, s in rows}
     first = rows[0][1]
@@ -155,8 +158,9 @@ def write_combined(
             f"\n> **Warning:** the rows ran on {len(versions)} code versions ({', '.join(versions)}); "
             "the code changed between configurations, so differences may not be the configurations'.\n"
         )
-    (out / "report.md").write_text(text, encoding="utf-8")
     from metanav.viz.html import write_experiment_page
 
-    write_experiment_page(out, rows, title)  # report.html: paired table and links into each run's page
+    guard.attempt("comparison page (report.html)", write_experiment_page, out, rows, title)  # links into each run's page
+    text += "".join(f"\n> **Not written:** {f.describe()}\n" for f in guard.failures)
+    (out / "report.md").write_text(text, encoding="utf-8")
     return table
