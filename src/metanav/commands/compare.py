@@ -2,8 +2,12 @@
 
 Each argument is a run folder (``summary.json`` + ``episodes.jsonl``) or an ablate / sweep folder, whose
 runs (its sub-folders) are all compared. Rows are labelled with the configuration name the run was
-made with. Runs that differ in benchmark, episodes, seed, protocol, motion, sensor or step budget are
-refused (the keys are named); ``--allow-mismatch`` compares them anyway under a loud warning. The
+made with; runs of one name get the settings that tell them apart (``metanav (planner.alpha=0.5)``),
+and the tables and ``--json`` (``differing_settings``) name every config key the runs differ in.
+Runs made on different numbers of episodes are paired on the episodes they share (the output says
+how many, and how many were left out). Runs that differ in benchmark, seed, protocol, motion, sensor
+or step budget, or share no episode, are refused (the keys are named); ``--allow-mismatch`` compares
+them anyway under a loud warning. ``--reference`` takes a run folder or a row label. The
 paired block (:mod:`metanav.evaluation.scoring.paired`) is printed as a table, or as JSON with ``--json``.
 ``--sensitivity NAME`` also plots SR/SPL against a setting read from each run's config (Figures
 5–6 from one ``eval`` per value: ``sweep`` refuses report seeds).
@@ -17,6 +21,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from metanav.evaluation.wording import plural
+
 NAME = "compare"
 HELP = "compare finished runs (or the runs of an ablate / sweep folder): side by side and paired against the first"
 EXAMPLE = "metanav compare outputs/ablate/goat --out outputs/compare/ablate"
@@ -28,8 +34,9 @@ CHECKED_SETTINGS = ("seed", "protocol", "motion", "max_steps", "sensor", "data")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("runs", nargs="+", metavar="DIR",
                         help="run folders written by metanav eval / ablate / sweep, or an ablate / sweep folder")
-    parser.add_argument("--reference", default=None, metavar="LABEL",
-                        help="configuration the others are paired against (default: the first run)")
+    parser.add_argument("--reference", default=None, metavar="DIR|LABEL",
+                        help="run the others are paired against: its folder, or its row label as printed "
+                             "(e.g. 'metanav (planner.alpha=0.5)') (default: the first run)")
     parser.add_argument("--json", action="store_true", help="print the comparison as JSON (paired Δ with CIs) instead of tables")
     parser.add_argument("--allow-mismatch", action="store_true",
                         help="compare runs whose benchmark, episodes, seed, protocol, sensor or step budget differ (warns)")
@@ -74,26 +81,109 @@ def _experiment_order(folder: Path, subs: list[Path]) -> list[Path]:
     return sorted(subs, key=lambda p: (rank.get(p.name, len(rank)), p.name))
 
 
-def labels_of(dirs: list[Path], summaries: list[dict[str, Any]]) -> list[str]:
-    """The configuration name of each run; a name used twice gets its folder added."""
+def run_settings(dirs: list[Path]) -> list[dict[str, Any]]:
+    """Each run's result-relevant settings (its config.yaml, flat ``key -> value``); ``{}`` for a
+    folder whose config cannot be read (its label then falls back to the folder)."""
+    import yaml
+    from omegaconf.errors import OmegaConfBaseException
+
+    from metanav.config import from_yaml
+    from metanav.evaluation.run.rundir import CONFIG_FILE, comparable
+
+    out = []
+    for d in dirs:
+        try:
+            out.append(comparable(from_yaml((d / CONFIG_FILE).read_text(encoding="utf-8"))))
+        except (OSError, ValueError, yaml.YAMLError, OmegaConfBaseException):
+            out.append({})
+    return out
+
+
+def differing_settings(settings: list[dict[str, Any]]) -> list[str]:
+    """The config keys whose value is not the same in every run (sorted)."""
+    keys = sorted(set().union(*settings)) if settings else []
+    return [k for k in keys if len({json.dumps(s.get(k), sort_keys=True, default=str) for s in settings}) > 1]
+
+
+GROWABLE_KEY = "eval.episodes"  # rundir.GROWABLE_KEY (rundir imports omegaconf: not at parser build time)
+# how many differing settings a row label names before it says "…"
+LABEL_SETTINGS = 3
+
+
+def labels_of(dirs: list[Path], summaries: list[dict[str, Any]], settings: list[dict[str, Any]] | None = None) -> list[str]:
+    """The configuration name of each run; a name used twice gets the settings that tell its runs
+    apart (``metanav (planner.alpha=0.5)``), or its folder where no setting does."""
+    settings = settings if settings is not None else [{} for _ in dirs]
     names = [str(s.get("agent") or d.name) for d, s in zip(dirs, summaries)]
-    return [f"{n} ({d})" if names.count(n) > 1 else n for n, d in zip(names, dirs)]
+    labels = []
+    for name, d, own in zip(names, dirs, settings):
+        group = [settings[i] for i, n in enumerate(names) if n == name]
+        # the episode count is no setting of the agent: the pairing line reports it
+        keys = [k for k in differing_settings(group) if k != GROWABLE_KEY] if len(group) > 1 else []
+        if not keys:
+            labels.append(f"{name} ({d})" if len(group) > 1 else name)
+            continue
+        shown = ", ".join(f"{k}={own.get(k)}" for k in keys[:LABEL_SETTINGS])
+        labels.append(f"{name} ({shown}{', …' if len(keys) > LABEL_SETTINGS else ''})")
+    return [f"{lab} ({d})" if labels.count(lab) > 1 else lab for lab, d in zip(labels, dirs)]
+
+
+def settings_table(labels: list[str], settings: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """``{config key: {label: value}}`` for every setting the runs differ in (``--json``'s
+    ``differing_settings``)."""
+    return {k: {lab: s.get(k) for lab, s in zip(labels, settings)} for k in differing_settings(settings)}
+
+
+def settings_line(table: dict[str, dict[str, Any]]) -> str:
+    """The sentence under the tables naming what differs between the runs."""
+    if not table:
+        return "Settings: the runs share every result-relevant setting (config.yaml)."
+    parts = [f"`{k}` (" + ", ".join(f"{lab}: {v}" for lab, v in vals.items()) + ")" for k, vals in table.items()]
+    return "Settings that differ (config.yaml): " + "; ".join(parts) + "."
+
+
+def resolve_reference(reference: str | None, labels: list[str], dirs: list[Path]) -> int:
+    """The index of the run ``--reference`` names: a row label or a run folder path."""
+    if reference is None:
+        return 0
+    if reference in labels:
+        return labels.index(reference)
+    wanted = Path(reference).expanduser().resolve()
+    for i, d in enumerate(dirs):
+        if d.resolve() == wanted:
+            return i
+    raise ValueError(f"--reference {reference!r} is none of the runs: give a run folder ({', '.join(map(str, dirs))}) "
+                     f"or a row label ({', '.join(labels)})")
 
 
 def mismatches(labels: list[str], summaries: list[dict[str, Any]], episode_sets: list[frozenset]) -> dict[str, dict[str, Any]]:
-    """``{key: {label: value}}`` for every comparability key on which the runs differ."""
+    """``{key: {label: value}}`` for every comparability key on which the runs differ. Different
+    episode lists are no mismatch while the runs share an episode: they are paired on those."""
     values: dict[str, list[Any]] = {"benchmark": [s.get("benchmark") for s in summaries]}
     for key in CHECKED_SETTINGS:
         values[key] = [(s.get("settings") or {}).get(key, s.get(key)) for s in summaries]
-    values["episodes"] = [f"{len(e)} subtasks" + ("" if e == episode_sets[0] else " (other episodes)") for e in episode_sets]
     out = {}
     for key, vals in values.items():
-        if key == "episodes":
-            if any(e != episode_sets[0] for e in episode_sets):
-                out[key] = dict(zip(labels, vals))
-        elif len({json.dumps(v, sort_keys=True) for v in vals}) > 1:
+        if len({json.dumps(v, sort_keys=True) for v in vals}) > 1:
             out[key] = dict(zip(labels, vals))
+    if not frozenset.intersection(*episode_sets):
+        out["episodes"] = {lab: f"{plural(len(e), 'episode')}, none shared" for lab, e in zip(labels, episode_sets)}
     return out
+
+
+def pairing(labels: list[str], episode_sets: list[frozenset]) -> dict[str, Any]:
+    """How many episodes all runs share (the paired blocks use those) and how many of each run's
+    are left out."""
+    shared = frozenset.intersection(*episode_sets)
+    return {"shared_episodes": len(shared),
+            "left_out": {lab: len(e - shared) for lab, e in zip(labels, episode_sets)}}
+
+
+def pairing_line(info: dict[str, Any]) -> str:
+    """``Paired on 1 shared episode; left out: 1 episode of metanav (eval.episodes=2).``"""
+    left = [f"{plural(n, 'episode')} of {lab}" for lab, n in info["left_out"].items() if n]
+    tail = f"; left out: {', '.join(left)} (the side-by-side table counts each run's own)" if left else ""
+    return f"Paired on {plural(info['shared_episodes'], 'shared episode')}{tail}."
 
 
 def build_comparison(paths: list[str], reference: str | None = None, allow_mismatch: bool = False) -> dict[str, Any]:
@@ -104,14 +194,11 @@ def build_comparison(paths: list[str], reference: str | None = None, allow_misma
 
     dirs = run_folders(paths)
     summaries = [load_summary(d) for d in dirs]
-    labels = labels_of(dirs, summaries)
+    settings = run_settings(dirs)
+    labels = labels_of(dirs, summaries, settings)
     records = [load_records(d) for d in dirs]
-    episode_sets = [frozenset((r.episode_key, r.subtask_index) for r in recs) for recs in records]
-    ref_index = 0
-    if reference is not None:
-        if reference not in labels:
-            raise ValueError(f"--reference {reference!r} is none of the runs: {', '.join(labels)}")
-        ref_index = labels.index(reference)
+    episode_sets = [frozenset(r.episode_key for r in recs) for recs in records]
+    ref_index = resolve_reference(reference, labels, dirs)
     differing = mismatches(labels, summaries, episode_sets)
     if differing and not allow_mismatch:
         detail = "; ".join(f"{k}: " + ", ".join(f"{lab}={v}" for lab, v in vals.items()) for k, vals in differing.items())
@@ -119,6 +206,8 @@ def build_comparison(paths: list[str], reference: str | None = None, allow_misma
             f"runs are not comparable, they differ in {', '.join(differing)} ({detail}); "
             "compare runs made on the same episodes with the same settings, or pass --allow-mismatch"
         )
+    shared = frozenset.intersection(*episode_sets)
+    records = [[r for r in recs if r.episode_key in shared] for recs in records]
     ref_summary = summaries[ref_index]
     samples = int(ref_summary.get("bootstrap_samples", 1000))
     level = float(ref_summary.get("ci_level", 0.95))
@@ -143,6 +232,8 @@ def build_comparison(paths: list[str], reference: str | None = None, allow_misma
     return {
         "reference": labels[ref_index],
         "runs": runs,
+        "differing_settings": settings_table(labels, settings),
+        "pairing": pairing(labels, episode_sets),
         "mismatches": differing,
         "paired": first,
         "paired_by_configuration": by_config,
@@ -172,7 +263,8 @@ def run(args: argparse.Namespace) -> int:
     paired = paired_markdown(list(result["paired_by_configuration"].values()))
     first = rows[0][1]
     conventions = (f"Protocol `{first.get('protocol', 'paper')}`, motion `{first.get('motion', 'shortest-path')}`, "
-                   f"split `{first.get('split', 'development')}`.")
+                   f"split `{first.get('split', 'development')}`.\n\n{settings_line(result['differing_settings'])}\n"
+                   f"{pairing_line(result['pairing'])}")
     if not args.json:
         print(table)
         print()
