@@ -52,6 +52,6 @@ def test_compare_names_differing_settings_and_pairs_shared_episodes(capsys, tmp_
 
 def test_compare_reference_names_no_run_in_one_line(capsys, tmp_path):
     run1, run2 = _two_runs(tmp_path)
-    rc, out, err = _run(capsys, "compare", run1, run2, "--reference", str(tmp_path / "run3"), "--out", str(tmp_path / "cmp"))
+    rc, _, err = _run(capsys, "compare", run1, run2, "--reference", str(tmp_path / "run3"), "--out", str(tmp_path / "cmp"))
     assert rc == 2 and "--reference" in err and "run folder" in err and "row label" in err
     assert len(err.strip().splitlines()) == 1 and not (tmp_path / "cmp").exists()
