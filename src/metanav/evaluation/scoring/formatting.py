@@ -20,6 +20,24 @@ LATENCY_LABELS = {
 }
 
 
+# A bootstrap over whole episodes needs at least this many: resampling one episode gives back that
+# episode, a zero-width "interval" that says nothing about the spread.
+MIN_CI_EPISODES = 2
+NO_CI_RULE = (f"Intervals and shown / not-shown verdicts need at least {MIN_CI_EPISODES} episodes; "
+              "a number from fewer is printed without them.")
+
+
+def no_ci(episodes: int) -> str:
+    """The note printed instead of an interval: ``(1 episode: no CI)``."""
+    return f"({episodes} episode{'' if episodes == 1 else 's'}: no CI)"
+
+
+def has_ci(block: dict[str, Any]) -> bool:
+    """Whether a block's interval is printed: it came from at least :data:`MIN_CI_EPISODES` episodes
+    (a block that does not say how many is taken at its word)."""
+    return int(block.get("episodes", MIN_CI_EPISODES)) >= MIN_CI_EPISODES
+
+
 def pct(value: float | None, digits: int = 1) -> str:
     return "–" if value is None else f"{100.0 * value:.{digits}f}"
 
@@ -29,9 +47,12 @@ def num(value: float | None, digits: int = 2) -> str:
 
 
 def with_ci(block: dict[str, Any] | None, scale: float = 100.0) -> str:
-    """``mean [low, high]`` of a headline block, scaled (100 for fractions, 1 for percentages)."""
+    """``mean [low, high]`` of a headline block, scaled (100 for fractions, 1 for percentages);
+    ``mean (1 episode: no CI)`` from fewer than :data:`MIN_CI_EPISODES` episodes."""
     if not block or block.get("mean") is None:
         return "–"
+    if not has_ci(block):
+        return f"{block['mean'] * scale:.1f} {no_ci(int(block['episodes']))}"
     mean, low, high = (block[k] * scale for k in ("mean", "ci_low", "ci_high"))
     return f"{mean:.1f} [{low:.1f}, {high:.1f}]"
 

@@ -7,7 +7,8 @@ and subtask index), so the house-to-house variance that makes marginal CIs overl
 * **Δ** = mean over paired subtasks of (candidate − reference); its CI resamples whole *episodes*
   (the subtasks of a GOAT episode are correlated) with the same percentile bootstrap as the
   headline numbers (:func:`metanav.evaluation.scoring.metrics.bootstrap_ci`). A difference is called
-  **shown** only when that CI excludes 0 (and at least two episodes are paired).
+  **shown** only when that CI excludes 0; with fewer than two paired episodes there is no CI and
+  ``shown`` is None (no verdict either way), and the tables print ``(1 episode: no CI)``.
 * **McNemar's exact test** on subtask success: of the discordant subtasks (one run succeeded, the
   other not), how many went each way; the two-sided binomial p-value under "either way is equally
   likely" (:func:`scipy.stats.binomtest`).
@@ -30,6 +31,7 @@ from scipy.stats import binomtest
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import rundir
 from metanav.evaluation.scoring import metrics
+from metanav.evaluation.scoring.formatting import MIN_CI_EPISODES, NO_CI_RULE, no_ci
 
 Value = Callable[[SubtaskRecord], "float | None"]
 
@@ -94,14 +96,15 @@ def _delta(
     if not diffs:
         return None
     delta, low, high = metrics.bootstrap_ci(diffs, samples=samples, level=level, seed=seed)
-    shown = len(diffs) >= 2 and (low > 0.0 or high < 0.0)
+    # one episode: no interval, so no verdict either way (None, not False: "not shown" would be a verdict)
+    shown = (low > 0.0 or high < 0.0) if len(diffs) >= MIN_CI_EPISODES else None
     return {
         "reference": scale * sum(ref_vals) / len(ref_vals),
         "candidate": scale * sum(cand_vals) / len(cand_vals),
         "delta": scale * delta,
         "ci_low": scale * low,
         "ci_high": scale * high,
-        "shown": bool(shown),
+        "shown": shown if shown is None else bool(shown),
         "episodes": len(diffs),
         "n": len(ref_vals),
     }
@@ -191,6 +194,8 @@ def compare_records(
 def _fmt_delta(block: dict[str, Any] | None, scale: float) -> str:
     if not block:
         return "–"
+    if block["shown"] is None:  # fewer than MIN_CI_EPISODES paired episodes: no interval, no verdict
+        return f"{scale * block['delta']:+.1f} {no_ci(int(block['episodes']))}"
     mark = " **shown**" if block["shown"] else ""
     return (f"{scale * block['delta']:+.1f} [{scale * block['ci_low']:+.1f}, {scale * block['ci_high']:+.1f}]{mark}")
 
@@ -225,7 +230,7 @@ def paired_markdown(results: Sequence[dict[str, Any]], first_header: str = "conf
     level = round(100 * r0["ci_level"])
     return (
         f"Paired against **{r0['reference']}** on the same episodes: Δ = candidate − reference, "
-        f"[{level}% paired bootstrap CI over episodes]; **shown** = the CI excludes 0.\n\n"
+        f"[{level}% paired bootstrap CI over episodes]; **shown** = the CI excludes 0. {NO_CI_RULE}\n\n"
         + paired_table(results, first_header)
         + "\n"
     )

@@ -15,7 +15,7 @@ from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import optional_outputs, rundir
 from metanav.evaluation.run.optional_outputs import OutputGuard
 from metanav.evaluation.scoring import failure_causes
-from metanav.evaluation.scoring.formatting import LATENCY_LABELS, ms, num, pct, with_ci
+from metanav.evaluation.scoring.formatting import LATENCY_LABELS, MIN_CI_EPISODES, NO_CI_RULE, ms, no_ci, num, pct, with_ci
 from metanav.evaluation.scoring.summary import CALL_KEYS, summarize
 from metanav.evaluation.wording import plural
 
@@ -42,8 +42,11 @@ def _headline_table(s: dict[str, Any]) -> list[str]:
 def _goal_type_table(s: dict[str, Any]) -> list[str]:
     lines = ["| goal type | SR (%) | SPL (%) | subtasks | episodes |", "|---|---|---|---|---|"]
     for goal_type, b in s["per_goal_type"].items():
-        sr = f"{pct(b['success_rate'])} [{pct(b['success_rate_ci'][0])}, {pct(b['success_rate_ci'][1])}]"
-        spl = f"{pct(b['spl'])} [{pct(b['spl_ci'][0])}, {pct(b['spl_ci'][1])}]"
+        if int(b.get("episodes", MIN_CI_EPISODES)) < MIN_CI_EPISODES:
+            sr, spl = (f"{pct(b[k])} {no_ci(int(b['episodes']))}" for k in ("success_rate", "spl"))
+        else:
+            sr = f"{pct(b['success_rate'])} [{pct(b['success_rate_ci'][0])}, {pct(b['success_rate_ci'][1])}]"
+            spl = f"{pct(b['spl'])} [{pct(b['spl_ci'][0])}, {pct(b['spl_ci'][1])}]"
         lines.append(f"| {goal_type} | {sr} | {spl} | {b['subtasks']} | {b['episodes']} |")
     return lines
 
@@ -209,7 +212,7 @@ def render_report(
         *_headline_table(s),
         "",
         ("Confidence intervals: percentile bootstrap over whole episodes "
-        "(the subtasks of a GOAT episode are resampled together)."),
+        f"(the subtasks of a GOAT episode are resampled together). {NO_CI_RULE}"),
         "",
     ]
     if s["per_goal_type"] and s["benchmark"] != "eqa":

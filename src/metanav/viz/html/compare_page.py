@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from metanav.evaluation.run import rundir
+from metanav.evaluation.scoring.formatting import MIN_CI_EPISODES, no_ci
 from metanav.viz import files
 from metanav.viz.html.render import render_page
 from metanav.viz.html.run_page import PAGE_FILE, read_records
@@ -27,6 +28,8 @@ def _pct(value: Any) -> str:
 def _with_ci(block: Mapping[str, Any] | None, scale: float) -> str:
     if not block or block.get("mean") is None:
         return "–"
+    if int(block.get("episodes", MIN_CI_EPISODES)) < MIN_CI_EPISODES:
+        return f"{block['mean'] * scale:.1f} {no_ci(int(block['episodes']))}"
     return f"{block['mean'] * scale:.1f} [{block['ci_low'] * scale:.1f}, {block['ci_high'] * scale:.1f}]"
 
 
@@ -35,6 +38,8 @@ def _delta(block: Any, scale: float = 100.0) -> dict[str, Any]:
     if not isinstance(block, Mapping) or not isinstance(block.get("delta"), (int, float)):
         return {"text": "–", "sign": 0}
     d, lo, hi = (float(block.get(k) or 0.0) * scale for k in ("delta", "ci_low", "ci_high"))
+    if block.get("shown", False) is None:  # too few paired episodes for a CI or a verdict
+        return {"text": f"{d:+.1f} {no_ci(int(block.get('episodes', 0)))}", "sign": 0}
     sign = 1 if lo > 0 else (-1 if hi < 0 else 0)
     return {"text": f"{d:+.1f} [{lo:+.1f}, {hi:+.1f}]", "sign": sign}
 
