@@ -15,7 +15,16 @@ from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import optional_outputs, rundir
 from metanav.evaluation.run.optional_outputs import OutputGuard
 from metanav.evaluation.scoring import failure_causes
-from metanav.evaluation.scoring.formatting import LATENCY_LABELS, MIN_CI_EPISODES, NO_CI_RULE, ms, no_ci, num, pct, with_ci
+from metanav.evaluation.scoring.formatting import (
+    LATENCY_LABELS,
+    MIN_CI_EPISODES,
+    NO_CI_RULE,
+    ms,
+    no_ci,
+    num,
+    pct,
+    with_ci,
+)
 from metanav.evaluation.scoring.summary import CALL_KEYS, summarize
 from metanav.evaluation.wording import plural
 
