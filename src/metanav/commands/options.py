@@ -67,7 +67,10 @@ def add_run_arguments(parser: argparse.ArgumentParser, agent: bool = True) -> No
                         "runs on habitat-sim (default: none, the embedded benchmark)")
     parser.add_argument("--env", choices=("auto", "embedded", "habitat"), default=None,
                         help=f"environment; auto = embedded without --data, habitat with it (default: {e.env})")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress (a bar on a terminal; plain lines at a bounded rate in a log file)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="print only results, warnings and errors: no progress of any kind")
     parser.add_argument("--allow-offline-fallback", action="store_true",
                         help="go on when the model endpoint fails its preflight: every call then falls back")
     parser.add_argument("--print-config", action="store_true",
@@ -86,7 +89,7 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
             if attr == "data":
                 value = str(Path(value).expanduser().resolve())
             out.append(f"{key}={value}")
-    if getattr(args, "no_progress", False):
+    if getattr(args, "no_progress", False) or getattr(args, "quiet", False):
         out.append("eval.progress=false")
     if getattr(args, "allow_offline_fallback", False):
         out.append("reasoning.allow_offline_fallback=true")

@@ -87,7 +87,8 @@ def run_many(
     for i, (label, config, folder) in enumerate(items, start=1):
         left = len(items) - i
         after = f"{plural(left, 'configuration')} left after it" if left else "the last one"
-        print(f"configuration {i} of {len(items)}: {label} → {folder} ({after})", file=sys.stderr, flush=True)
+        if bool(config.eval.progress):  # progress too: --quiet / --no-progress leave it out
+            print(f"configuration {i} of {len(items)}: {label} → {folder} ({after})", file=sys.stderr, flush=True)
         summaries.append(
             run_evaluation(config, folder, episodes=episodes, factory=factory, label=label, episodes_version=version)
         )
