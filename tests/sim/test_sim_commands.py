@@ -23,7 +23,7 @@ def test_export_scene_glb(tmp_path):
     path = tmp_path / "house.glb"
     assert main(["export-scene", "--seed", "1", "--out", str(path), "sim.max_rooms=5"]) == 0
     scene = trimesh.load(path)
-    (geom,) = scene.geometry.values()
+    geom = trimesh.util.concatenate(list(scene.geometry.values()))  # one node per object, one for the structure
     assert len(geom.faces) > 1000
     # face colours survive the round trip (walls, floors and objects keep their own colours)
     colors = geom.visual.vertex_colors[geom.faces[:, 0], :3]

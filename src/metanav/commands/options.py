@@ -9,6 +9,7 @@ any episode runs.
 from __future__ import annotations
 
 import argparse
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -32,6 +33,7 @@ FLAG_KEYS = {
     "executor": "eval.executor",
     "data": "eval.data",
     "env": "eval.env",
+    "episode_ids": "eval.episode_ids",
 }
 
 
@@ -65,6 +67,9 @@ def add_run_arguments(parser: argparse.ArgumentParser, agent: bool = True) -> No
     parser.add_argument("--data", default=None, metavar="PATH",
                         help="real benchmark files (GOAT content file/split folder, OVON split file, A-EQA questions); "
                         "runs on habitat-sim (default: none, the embedded benchmark)")
+    parser.add_argument("--episode-ids", default=None, metavar="ID[,ID...]",
+                        help="run only these episodes, by episode id or scene|id key (as in a run's episodes.csv), "
+                        "found among the first --episodes; each replays exactly as in the full run (default: all)")
     parser.add_argument("--env", choices=("auto", "embedded", "habitat"), default=None,
                         help=f"environment; auto = embedded without --data, habitat with it (default: {e.env})")
     parser.add_argument("--no-progress", action="store_true",
@@ -88,6 +93,8 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
         if value is not None:
             if attr == "data":
                 value = str(Path(value).expanduser().resolve())
+            elif attr == "episode_ids":
+                value = json.dumps(value)  # quoted: ids hold '|', '/' and ',' and may look like numbers
             out.append(f"{key}={value}")
     if getattr(args, "no_progress", False) or getattr(args, "quiet", False):
         out.append("eval.progress=false")

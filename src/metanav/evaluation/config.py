@@ -36,6 +36,10 @@ class EvalConfig:
     data: str = ""
     # Environment: auto = embedded houses without ``data``, habitat-sim with it.
     env: str = "auto"  # auto | embedded | habitat
+    # Named episodes only (``--episode-ids``): comma-separated episode ids or ``scene|id`` keys, looked
+    # up among the first ``episodes``; each keeps its index, so it replays exactly as in the full run.
+    # Empty: all of them.
+    episode_ids: str = ""
     # Bootstrap confidence intervals of the headline numbers: resampling whole episodes (GOAT
     # subtasks of one episode are correlated), 1000 resamples is enough for a ±1-point CI bound.
     bootstrap_samples: int = 1000

@@ -98,6 +98,31 @@ def load_episodes(config: MetaNavConfig) -> list[Episode]:
     return load_benchmark_files(str(e.benchmark), str(e.data))[:n]
 
 
+def wanted_ids(config: MetaNavConfig) -> list[str]:
+    """The ids ``eval.episode_ids`` names (comma-separated), in order; empty for all episodes."""
+    return [part.strip() for part in str(config.eval.episode_ids or "").split(",") if part.strip()]
+
+
+def select_episodes(config: MetaNavConfig, episode_list: Sequence[Episode]) -> list[tuple[int, Episode]]:
+    """``(index, episode)`` of the episodes a run evaluates: all, or those ``eval.episode_ids`` names
+    by episode id or ``scene|id`` key. Each keeps its index in the full list (its seed comes from
+    it), so a named episode replays exactly as it ran in the full run. An id matching no episode
+    raises :class:`ConfigError` naming it, before anything is written."""
+    indexed = list(enumerate(episode_list))
+    wanted = wanted_ids(config)
+    if not wanted:
+        return indexed
+    chosen = [(i, ep) for i, ep in indexed if ep.episode_id in wanted or episode_key(ep) in wanted]
+    found = {ep.episode_id for _, ep in chosen} | {episode_key(ep) for _, ep in chosen}
+    unknown = [w for w in wanted if w not in found]
+    if unknown:
+        sample = ", ".join(ep.episode_id for ep in episode_list[:3])
+        raise ConfigError(
+            f"--episode-ids: no episode {', '.join(map(repr, unknown))} among the first {len(episode_list)} "
+            f"(ids look like {sample}; see episodes.csv of a run, or raise --episodes)")
+    return chosen
+
+
 # --------------------------------------------------------------------------------------------------
 # What each worker builds
 # --------------------------------------------------------------------------------------------------
@@ -439,6 +464,8 @@ def run_evaluation(
     if len(set(keys)) != len(keys):
         dup = sorted({k for k in keys if keys.count(k) > 1})
         raise ConfigError(f"episode keys (scene|episode id) repeat: {dup[:5]}")
+    chosen = select_episodes(config, episode_list)  # unknown --episode-ids fail here, nothing written yet
+    keys = [episode_key(ep) for _, ep in chosen]
     factory = factory or DefaultFactory()
     preflight = getattr(factory, "preflight", None)
     if callable(preflight):
@@ -447,8 +474,8 @@ def run_evaluation(
     log_path = out / rundir.EPISODES_FILE
     finished = rundir.load_finished(log_path)
     finished = {k: v for k, v in finished.items() if k in set(keys)}
-    pending = [(i, ep) for i, ep in enumerate(episode_list) if episode_key(ep) not in finished]
-    progress = Progress(len(episode_list), list(finished.values()), enabled=bool(config.eval.progress))
+    pending = [(i, ep) for i, ep in chosen if episode_key(ep) not in finished]
+    progress = Progress(len(chosen), list(finished.values()), enabled=bool(config.eval.progress))
     try:
         # each worker appends its episode to the log itself, before drawing its pictures
         for dicts in _executor(config)(config, str(out), factory, pending) if pending else ():
@@ -465,5 +492,5 @@ def run_evaluation(
     if config.eval.benchmark == "eqa" and config.agent.name != "blind":  # OpenEQA's blind row beside it
         from metanav.evaluation.scoring.blind import blind_llm_match
 
-        extra["blind_llm_match"] = blind_llm_match(config, episode_list, factory.make_backend)
+        extra["blind_llm_match"] = blind_llm_match(config, [ep for _, ep in chosen], factory.make_backend)
     return write_outputs(out, config, records, label or config.agent.name, episodes_version, extra=extra)

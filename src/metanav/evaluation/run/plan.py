@@ -14,7 +14,7 @@ from pathlib import Path
 
 from metanav.config import MetaNavConfig
 from metanav.evaluation.run import rundir
-from metanav.evaluation.run.harness import DefaultFactory, Factory, env_kind, load_episodes
+from metanav.evaluation.run.harness import DefaultFactory, Factory, env_kind, load_episodes, select_episodes
 from metanav.evaluation.run.runner import episode_key
 from metanav.evaluation.wording import plural
 from metanav.types import Episode
@@ -59,13 +59,14 @@ def plan_runs(
     for _, config, out in items:
         rundir.check_run_dir(out, config)
     episode_list = list(episodes) if episodes is not None else load_episodes(items[0][1])
-    keys = {episode_key(ep) for ep in episode_list}
     factory = factory or DefaultFactory()
     plans = []
     for label, config, out in items:
+        chosen = [ep for _, ep in select_episodes(config, episode_list)]  # an unknown --episode-ids fails here
+        keys = {episode_key(ep) for ep in chosen}
         preflight = getattr(factory, "preflight", None)
         if callable(preflight):
             preflight(config)
         done = rundir.read_finished(Path(out) / rundir.EPISODES_FILE)[0]
-        plans.append(RunPlan(label, config, Path(out), len(episode_list), len(keys & set(done))))
+        plans.append(RunPlan(label, config, Path(out), len(chosen), len(keys & set(done))))
     return plans

@@ -15,6 +15,7 @@ from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import optional_outputs, rundir
 from metanav.evaluation.run.optional_outputs import OutputGuard
 from metanav.evaluation.scoring import failure_causes
+from metanav.evaluation.scoring.episode_table import write_episode_table
 from metanav.evaluation.scoring.formatting import (
     LATENCY_LABELS,
     MIN_CI_EPISODES,
@@ -282,6 +283,7 @@ def write_outputs(
     episode_failures = optional_outputs.read_failures(out_dir)
     summary["output_failures"] = optional_outputs.failure_dicts(episode_failures)
     rundir.write_json(out_dir / rundir.SUMMARY_FILE, summary)  # the numbers first: the pictures below may fail
+    write_episode_table(out_dir, records)  # derived from the records: rewritten whole at every run's end
     guard = OutputGuard()
     pictures: list[str] = []
     pics = out_dir / rundir.PICTURES_DIR
