@@ -72,6 +72,7 @@ def _print_result(summary: dict, records: list, out: Path, scene_files: list[Pat
     for p in scene_files:
         print(f"  {p}")
     print(f"report: {run / 'report.md'}")
+    print(f"run page: {run / 'report.html'} (open it in a browser: every subtask with its map and decisions)")
 
 
 def demo_config(preset: str, agent: str, seed: int, subtasks: int, overrides: Sequence[str] = ()) -> MetaNavConfig:

@@ -151,5 +151,12 @@ def plot_sensitivity(
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
     ax.legend(frameon=False)
-    ax.set_title(f"sensitivity to {param} ({summaries[0]['episodes']} episodes each)")
+    ax.set_title(sensitivity_title(param, summaries))
     return _save(fig, path)
+
+
+def sensitivity_title(param: str, summaries: Sequence[Mapping[str, Any]]) -> str:
+    """``sensitivity to replan_interval (1 episode each)``: the count in words, as the reports say it."""
+    from metanav.evaluation.wording import plural
+
+    return f"sensitivity to {param} ({plural(int(summaries[0]['episodes']), 'episode')} each)"

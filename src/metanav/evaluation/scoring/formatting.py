@@ -38,6 +38,17 @@ def has_ci(block: dict[str, Any]) -> bool:
     return int(block.get("episodes", MIN_CI_EPISODES)) >= MIN_CI_EPISODES
 
 
+# the "vlm" row when no VLM ran: the offline backend scores frontiers with a MiniLM text embedder
+OFFLINE_VLM_LABEL = "Frontier scoring, offline MiniLM scorer (D2; no VLM)"
+
+
+def latency_label(key: str, reasoning: str | None = None) -> str:
+    """A latency row's name; the ``vlm`` row of an offline run says the offline scorer ran, not a VLM."""
+    if key == "vlm" and reasoning == "offline":
+        return OFFLINE_VLM_LABEL
+    return LATENCY_LABELS.get(key, key)
+
+
 def pct(value: float | None, digits: int = 1) -> str:
     return "–" if value is None else f"{100.0 * value:.{digits}f}"
 

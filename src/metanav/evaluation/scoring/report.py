@@ -17,9 +17,9 @@ from metanav.evaluation.run.optional_outputs import OutputGuard
 from metanav.evaluation.scoring import failure_causes
 from metanav.evaluation.scoring.episode_table import write_episode_table
 from metanav.evaluation.scoring.formatting import (
-    LATENCY_LABELS,
     MIN_CI_EPISODES,
     NO_CI_RULE,
+    latency_label,
     ms,
     no_ci,
     num,
@@ -72,7 +72,7 @@ def _calls_table(s: dict[str, Any]) -> list[str]:
 def _latency_table(s: dict[str, Any]) -> list[str]:
     lines = ["| component | median per call | calls timed |", "|---|---|---|"]
     for key, value in s["latency_ms"].items():
-        label = LATENCY_LABELS.get(key, key)
+        label = latency_label(key, s.get("reasoning"))
         lines.append(f"| {label} | {ms(value)} | {s['latency_samples'].get(key, 0)} |")
     return lines
 
@@ -163,6 +163,21 @@ def subtask_table(records: Sequence[SubtaskRecord], is_eqa: bool) -> list[str]:
     return lines
 
 
+# what a record's failure says when gt perception meets an image goal: a known limit, not a fault
+GT_IMAGE_LIMIT = "gt perception needs Observation.semantic"
+
+
+def _failures_sentence(count: int, records: Sequence[SubtaskRecord] | None) -> str:
+    """The count of problems the agent recorded, with the known limit of gt perception (it cannot
+    read a goal image, so image goals are explored without matching) told apart from the rest."""
+    known = sum(GT_IMAGE_LIMIT in f for r in records or () for f in r.failures)
+    if not known:
+        return f"problems recorded by the agent: {count}"
+    other = count - known
+    return (f"problems recorded by the agent: {count}, of them {known} the known limit of gt perception "
+            f"(it cannot read a goal image: those image goals are explored without matching) and {other} other")
+
+
 def _failed_redundancy(records: Sequence[SubtaskRecord] | None) -> float | None:
     """Mean path redundancy of the failed subtasks (the summary keeps all and successes only)."""
     if not records:
@@ -235,7 +250,7 @@ def render_report(
         *_calls_table(s),
         "",
         (f"Model answers repaired: {s['repaired_answers']}, fell back to a default: {s['fallback_answers']}; "
-        f"recorded failures: {s['failures']}."),
+        f"{_failures_sentence(s['failures'], records)}."),
         "",
         "## Latency (median per call)",
         "",
@@ -324,7 +339,7 @@ def comparison_table(rows: Sequence[tuple[str, dict[str, Any]]], first_header: s
     head = [first_header]
     head += ["LLM-Match", "LLM-SPL", "blind LLM-Match"] if is_eqa else ["SR (%)", "SPL (%)"]
     head += [f"SR {g}" for g in goal_types] if len(goal_types) > 1 else []
-    head += ["calls/ep", "revisit %", "redundancy", "episodes"]
+    head += ["calls/ep", "revisit %", "redundancy (successes)", "episodes"]
     lines = [f"{name}: {s['fallback_warning']}" for name, s in rows if s.get("fallback_warning")]
     lines += [""] if lines else []
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -341,7 +356,7 @@ def comparison_table(rows: Sequence[tuple[str, dict[str, Any]]], first_header: s
         cells += [
             num(s["calls_per_episode"].get("total"), 1),
             pct(s["wandering"]["revisit_rate"]),
-            num(s["wandering"]["path_redundancy"]),
+            num(s["wandering"].get("path_redundancy_successful")),  # failures' path says nothing of detours
             str(s["episodes"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")

@@ -22,7 +22,7 @@ from typing import Any
 from metanav.evaluation.records import SubtaskRecord
 from metanav.evaluation.run import rundir
 from metanav.evaluation.run.optional_outputs import failures_of
-from metanav.evaluation.scoring.formatting import LATENCY_LABELS, ms, num, pct, with_ci
+from metanav.evaluation.scoring.formatting import latency_label, ms, num, pct, with_ci
 from metanav.evaluation.wording import plural
 from metanav.viz import files
 from metanav.viz.html.render import render_page
@@ -228,7 +228,7 @@ def _rows(summary: dict[str, Any]) -> dict[str, list[list[str]]]:
             ])
     calls = [[k, num(v, 1)] for k, v in summary.get("calls_per_episode", {}).items()]
     latency = [
-        [LATENCY_LABELS.get(k, k), ms(v), str(summary.get("latency_samples", {}).get(k, 0))]
+        [latency_label(k, summary.get("reasoning")), ms(v), str(summary.get("latency_samples", {}).get(k, 0))]
         for k, v in summary.get("latency_ms", {}).items()
     ]
     cause_head, causes = _cause_rows(summary.get("failure_causes"))
