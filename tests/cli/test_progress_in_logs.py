@@ -9,6 +9,7 @@ import evalfakes as F
 
 from metanav.cli import main
 from metanav.config import load_config
+from metanav.evaluation.run import experiments, harness
 from metanav.evaluation.run.harness import run_evaluation
 from metanav.evaluation.run.progress import Progress
 
@@ -29,10 +30,18 @@ def test_progress_off_a_terminal_is_bounded_plain_lines(capsys, tmp_path):
     assert "\r" not in err and "episodes 2/2, SR=100.0%" in err
 
 
-def test_quiet_turns_progress_off(capsys, tmp_path):
+def test_quiet_turns_progress_off(capsys, tmp_path, monkeypatch):
     for command in ("eval", "ablate", "sweep"):
         extra = ["--param", "replan_interval", "--values", "1,2"] if command == "sweep" else []
         rc = main([command, "--quiet", "--print-config", "--out", str(tmp_path / command), *extra])
         out = capsys.readouterr().out
         assert rc == 0 and "progress: true" not in out and "progress: false" in out, command
         assert not (tmp_path / command).exists()
+    episodes = F.make_goat_episodes(1)
+    for module in (harness, experiments):  # the command line on the fake world
+        monkeypatch.setattr(module, "load_episodes", lambda config: episodes)
+    monkeypatch.setattr(harness, "DefaultFactory", F.FakeFactory)
+    rc = main(["ablate", "--variants", "metanav,no-reflection", "--episodes", "1", "--quiet", "--out", str(tmp_path / "a"),
+               "eval.pictures=0", "eval.videos=0", "eval.plots=false"])
+    err = capsys.readouterr().err
+    assert rc == 0 and "configuration 1 of 2" not in err and "episodes 1/1" not in err

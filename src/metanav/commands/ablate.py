@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     labels = [ABLATION_VARIANTS.get(v, v) for v in variants]
     check_combined_dir(out, "ablate", labels)
-    summaries = plan_or_run(items, args.dry_run)
+    summaries = plan_or_run(items, args.dry_run, args.quiet)
     if summaries is None:
         return 0
     rows = list(zip(labels, summaries))

@@ -144,7 +144,7 @@ def interrupted(folders: Sequence[Path]) -> KeyboardInterrupt:
     )
 
 
-def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool) -> list[dict] | None:
+def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool, quiet: bool = False) -> list[dict] | None:
     """The runs of an ablate / sweep: with ``--dry-run`` print what each would do and return None;
     else run them all (:func:`metanav.evaluation.run.experiments.run_many`) and return their summaries,
     turning Ctrl-C into the one line of :func:`interrupted`."""
@@ -157,7 +157,7 @@ def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool)
     from metanav.evaluation.run.experiments import run_many
 
     try:
-        return run_many(items)
+        return run_many(items, announce=not quiet)
     except KeyboardInterrupt:
         raise interrupted([folder for _, _, folder in items]) from None
 

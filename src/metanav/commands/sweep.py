@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     check_combined_dir(out, kind, [label for label, _, _ in items])
     from metanav.viz.plots import plot_sensitivity
 
-    summaries = plan_or_run(items, args.dry_run)
+    summaries = plan_or_run(items, args.dry_run, args.quiet)
     if summaries is None:
         return 0
     plot_sensitivity(args.param, values, summaries, out / f"sensitivity_{args.param}.png")

@@ -73,8 +73,10 @@ def run_many(
     items: Sequence[tuple[str, MetaNavConfig, Path]],
     *,
     factory: Factory | None = None,
+    announce: bool = True,
 ) -> list[dict[str, Any]]:
-    """Run every (label, config, folder) on the episodes of the first config; return summaries."""
+    """Run every (label, config, folder) on the episodes of the first config; return summaries.
+    ``announce``: say on stderr which configuration starts and how many are left."""
     if not items:
         raise ConfigError("nothing to run")
     for _, config, folder in items:
@@ -87,7 +89,7 @@ def run_many(
     for i, (label, config, folder) in enumerate(items, start=1):
         left = len(items) - i
         after = f"{plural(left, 'configuration')} left after it" if left else "the last one"
-        if bool(config.eval.progress):  # progress too: --quiet / --no-progress leave it out
+        if announce:  # --quiet leaves it out (--no-progress keeps it: it is the run's outline, not a bar)
             print(f"configuration {i} of {len(items)}: {label} → {folder} ({after})", file=sys.stderr, flush=True)
         summaries.append(
             run_evaluation(config, folder, episodes=episodes, factory=factory, label=label, episodes_version=version)
