@@ -9,6 +9,7 @@ any episode runs.
 from __future__ import annotations
 
 import argparse
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -32,6 +33,7 @@ FLAG_KEYS = {
     "executor": "eval.executor",
     "data": "eval.data",
     "env": "eval.env",
+    "episode_ids": "eval.episode_ids",
 }
 
 
@@ -65,9 +67,15 @@ def add_run_arguments(parser: argparse.ArgumentParser, agent: bool = True) -> No
     parser.add_argument("--data", default=None, metavar="PATH",
                         help="real benchmark files (GOAT content file/split folder, OVON split file, A-EQA questions); "
                         "runs on habitat-sim (default: none, the embedded benchmark)")
+    parser.add_argument("--episode-ids", default=None, metavar="ID[,ID...]",
+                        help="run only these episodes, by episode id or scene|id key (as in a run's episodes.csv), "
+                        "found among the first --episodes; each replays exactly as in the full run (default: all)")
     parser.add_argument("--env", choices=("auto", "embedded", "habitat"), default=None,
                         help=f"environment; auto = embedded without --data, habitat with it (default: {e.env})")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress (a bar on a terminal; plain lines at a bounded rate in a log file)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="print only results, warnings and errors: no progress of any kind")
     parser.add_argument("--allow-offline-fallback", action="store_true",
                         help="go on when the model endpoint fails its preflight: every call then falls back")
     parser.add_argument("--print-config", action="store_true",
@@ -85,8 +93,10 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
         if value is not None:
             if attr == "data":
                 value = str(Path(value).expanduser().resolve())
+            elif attr == "episode_ids":
+                value = json.dumps(value)  # quoted: ids hold '|', '/' and ',' and may look like numbers
             out.append(f"{key}={value}")
-    if getattr(args, "no_progress", False):
+    if getattr(args, "no_progress", False) or getattr(args, "quiet", False):
         out.append("eval.progress=false")
     if getattr(args, "allow_offline_fallback", False):
         out.append("reasoning.allow_offline_fallback=true")
@@ -134,7 +144,7 @@ def interrupted(folders: Sequence[Path]) -> KeyboardInterrupt:
     )
 
 
-def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool) -> list[dict] | None:
+def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool, quiet: bool = False) -> list[dict] | None:
     """The runs of an ablate / sweep: with ``--dry-run`` print what each would do and return None;
     else run them all (:func:`metanav.evaluation.run.experiments.run_many`) and return their summaries,
     turning Ctrl-C into the one line of :func:`interrupted`."""
@@ -147,7 +157,7 @@ def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool)
     from metanav.evaluation.run.experiments import run_many
 
     try:
-        return run_many(items)
+        return run_many(items, announce=not quiet)
     except KeyboardInterrupt:
         raise interrupted([folder for _, _, folder in items]) from None
 
