@@ -139,3 +139,25 @@ def test_a_torn_or_foreign_failure_log_is_read_around(tmp_path):
     with open(tmp_path / optional_outputs.OUTPUT_FAILURES_FILE, "a", encoding="utf-8") as fh:
         fh.write('[1, 2]\n{"no_output": 1}\n{"output": "episode vid')
     assert optional_outputs.read_failures(tmp_path) == [good]
+
+
+def test_compare_writes_its_tables_when_its_page_and_plots_fail(tmp_path, monkeypatch, capsys):
+    from metanav import viz
+    from metanav.cli import main
+
+    flags = ("eval.pictures=0", "eval.videos=0", "eval.plots=false")
+    episodes = F.make_goat_episodes(2)
+    for name, factory in (("a", F.FakeFactory()), ("b", F.FakeFactory(give_up_after=2))):
+        run_evaluation(_config(*flags), tmp_path / name, episodes=episodes, factory=factory, label=name)
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(viz.html, "write_comparison_page", broken)
+    monkeypatch.setattr(viz.plots, "plot_calls", broken)
+    rc = main(["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "cmp")])
+    assert rc == 0
+    text = (tmp_path / "cmp" / "compare.md").read_text()
+    assert "Not written:** comparison page (report.html) was not written: OSError: disk full" in text
+    assert "plot of calls per episode was not written" in text and (tmp_path / "cmp" / "compare.json").is_file()
+    assert "warning: comparison page" in capsys.readouterr().err

@@ -347,25 +347,28 @@ def check_compare_out(out: Path) -> None:
 
 
 def _write_out(out: Path, result: dict[str, Any], rows: list, table: str, paired: str, conventions: str) -> None:
+    from metanav.evaluation.run.optional_outputs import OutputGuard
+    from metanav.viz.html import write_comparison_page
     from metanav.viz.plots import plot_calls, plot_configurations
 
     out.mkdir(parents=True, exist_ok=True)
     by_name = dict(rows)
-    plot_configurations(by_name, out / "compare_sr_spl.png", title="comparison (95% CI)")
-    plot_calls(by_name, out / "compare_calls.png")
+    guard = OutputGuard()  # the plots and the page are optional: the tables below are written whatever fails
+    guard.attempt("plot of SR/SPL by configuration", plot_configurations, by_name, out / "compare_sr_spl.png",
+                  title="comparison (95% CI)")
+    guard.attempt("plot of calls per episode", plot_calls, by_name, out / "compare_calls.png")
+    bench = rows[0][1].get("benchmark", "")
+    page = guard.attempt("comparison page (report.html)", write_comparison_page, out,
+                         [(r["label"], Path(r["dir"])) for r in result["runs"]], result["paired_by_configuration"],
+                         title=f"Comparison ({bench})", reference=result["reference"])
     sources = "\n".join(f"- {r['label']}: `{r['dir']}`" for r in result["runs"])
     warning = "".join(
         f"\n> **Warning:** the runs differ in {k}: " + ", ".join(f"{lab}={v}" for lab, v in vals.items()) + "\n"
         for k, vals in result["mismatches"].items()
     )
-    bench = rows[0][1].get("benchmark", "")
+    warning += "".join(f"\n> **Not written:** {f.describe()}\n" for f in guard.failures)
     (out / "compare.md").write_text(
         f"# Comparison ({bench})\n{warning}\n{table}\n\n{paired}\n{conventions}\n\nRuns:\n{sources}\n\n"
         "![SR/SPL](compare_sr_spl.png)\n\n![calls](compare_calls.png)\n", encoding="utf-8")
     (out / "compare.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    from metanav.viz.html import write_comparison_page
-
-    page = write_comparison_page(out, [(r["label"], Path(r["dir"])) for r in result["runs"]],
-                                 result["paired_by_configuration"], title=f"Comparison ({bench})",
-                                 reference=result["reference"])
-    print(f"written: {out / 'compare.md'}, {out / 'compare.json'}, {page}", file=sys.stderr)
+    print(f"written: {out / 'compare.md'}, {out / 'compare.json'}" + (f", {page}" if page else ""), file=sys.stderr)

@@ -271,11 +271,14 @@ def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str
         "runs": [[label, Path(folder).name] for label, folder in runs],  # the experiment's order, reference first
         "paired_by_configuration": by_config,
     })
+    from metanav.evaluation.run.optional_outputs import OutputGuard
     from metanav.viz.html import write_comparison_page
 
     report = Path(out) / rundir.REPORT_FILE
     title = report.read_text(encoding="utf-8").splitlines()[0].lstrip("# ") if report.is_file() else "Comparison"
-    write_comparison_page(Path(out), runs, by_config, title=title, reference=runs[0][0])  # report.html with Δ
+    guard = OutputGuard()  # the page is optional: the paired tables below are written whatever it does
+    guard.attempt("comparison page (report.html)", write_comparison_page, Path(out), runs, by_config, title=title,
+                  reference=runs[0][0])  # report.html with Δ
     def values(key: str, default: str) -> str:  # one value, or each run's where they differ (a sweep over it)
         found = [str(s.get(key, default)) for s in summaries]
         if len(set(found)) == 1:
@@ -285,6 +288,7 @@ def report_paired(out: Path, runs: Sequence[tuple[str, Path]], first_header: str
     conventions = (f"Protocol {values('protocol', 'paper')}, motion {values('motion', 'shortest-path')}, "
                    f"split {values('split', 'development')} (docs/conventions.md).")
     text = paired_markdown(list(by_config.values()), first_header) + "\n" + conventions + "\n"
+    text += "".join(f"\n> **Not written:** {f.describe()}\n" for f in guard.failures)
     report = Path(out) / rundir.REPORT_FILE
     if report.is_file():
         report.write_text(report.read_text(encoding="utf-8") + "\n## Paired against the reference\n\n" + text,
