@@ -17,6 +17,7 @@ import ast
 from pathlib import Path
 
 import pytest
+from import_walk import imported_names
 
 import metanav
 
@@ -33,37 +34,6 @@ def _under(name: str, package: str) -> bool:
 
 def _forbidden(name: str) -> bool:
     return any(_under(name, f) for f in FORBIDDEN)
-
-
-def imported_names(tree: ast.AST, module: str) -> list[tuple[int, str]]:
-    """(line, absolute module name) of every import in a module's AST, lazy ones included: ``import``,
-    ``from … import`` (relative ones resolved against ``module``) and ``importlib.import_module`` /
-    ``__import__`` calls with a constant name."""
-    package = module.rsplit(".", 1)[0]
-    found: list[tuple[int, str]] = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            found += [(node.lineno, alias.name) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[: len(base) - (node.level - 1)]
-                name = ".".join(base + ([node.module] if node.module else []))
-            else:
-                name = node.module or ""
-            found.append((node.lineno, name))
-            found += [(node.lineno, f"{name}.{alias.name}") for alias in node.names]
-        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
-            func = node.func
-            callee = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
-            if callee in ("import_module", "__import__") and isinstance(node.args[0].value, str):
-                found.append((node.lineno, node.args[0].value))
-        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and ":" in node.value:
-            # registry entries "module:Class" imported lazily by name
-            target = node.value.split(":", 1)[0]
-            if target.startswith("metanav."):
-                found.append((node.lineno, target))
-    return found
 
 
 def _lazy_lines(tree: ast.AST) -> set[int]:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+from import_walk import imported_names, type_checking_lines
+
 import metanav
 
 ROOT = Path(metanav.__file__).resolve().parent
@@ -23,44 +25,12 @@ def _module_name(path: Path, root: Path = ROOT) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def _type_checking_lines(tree: ast.AST) -> set[int]:
-    """Line numbers inside ``if TYPE_CHECKING:`` blocks (imports there never run)."""
-    lines: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If):
-            test = node.test
-            name = test.id if isinstance(test, ast.Name) else getattr(test, "attr", "")
-            if name == "TYPE_CHECKING":
-                for child in node.body:
-                    lines.update(range(child.lineno, (child.end_lineno or child.lineno) + 1))
-    return lines
-
-
 def _imports(tree: ast.AST, module: str, is_package: bool) -> set[str]:
-    """Absolute names each import statement of a module asks for (candidates: ``a.b`` and ``a.b.c``)."""
-    package = module if is_package else module.rsplit(".", 1)[0]
-    skip = _type_checking_lines(tree)
-    names: set[str] = set()
-    for node in ast.walk(tree):
-        if getattr(node, "lineno", None) in skip:
-            continue
-        if isinstance(node, ast.Import):
-            names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[: len(base) - (node.level - 1)]
-                name = ".".join(base + ([node.module] if node.module else []))
-            else:
-                name = node.module or ""
-            names.add(name)
-            names.update(f"{name}.{alias.name}" for alias in node.names)
-        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant):
-            func = node.func
-            callee = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
-            if callee in ("import_module", "__import__") and isinstance(node.args[0].value, str):
-                names.add(node.args[0].value)
-    return names
+    """Absolute names each import statement of a module asks for (candidates: ``a.b`` and ``a.b.c``),
+    those under ``if TYPE_CHECKING:`` left out."""
+    skip = type_checking_lines(tree)
+    walked_as = f"{module}.__init__" if is_package else module  # relative imports resolve inside the package
+    return {name for line, name in imported_names(tree, walked_as) if line not in skip}
 
 
 def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
