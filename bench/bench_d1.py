@@ -194,7 +194,7 @@ def run_replay(tree: Path, data: Path) -> dict:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("mode", nargs="?", choices=("compare", "record", "replay"), default="compare")
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA, help="recorded updates (.npz)")
     parser.add_argument("--ref", type=Path, default=Path("/tmp/metanav-d1-ref"), help="reference checkout")

@@ -47,7 +47,7 @@ def blind_marks(items: list[dict], config) -> dict[str, list[float]]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--questions", type=int, default=250)
     parser.add_argument("--seed", type=int, default=1000, help="a development seed")
     parser.add_argument("--blind", action="store_true", help="also the blind answerer's LLM-Match per template")

@@ -43,7 +43,7 @@ def _run(config, episodes, out: Path, factory=None) -> tuple[float, dict]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0], allow_abbrev=False)
     parser.add_argument("episodes", nargs="?", type=int, default=4, help="GOAT episodes of 2 subtasks (default 4)")
     parser.add_argument("max_steps", nargs="?", type=int, default=6, help="steps per subtask (default 6)")
     args = parser.parse_args()

@@ -183,7 +183,7 @@ def relocalisation(seeds: list[int], config, points: int, min_inliers: int) -> N
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
     ap.add_argument("--seeds", type=int, nargs="+", default=list(DEV_SEEDS))
     ap.add_argument("--features", default=ImageGoalConfig().features)
     ap.add_argument("--points", type=int, default=120, help="navigable points whose views form the keyframes")

@@ -126,7 +126,7 @@ def bench_resolution(world, poses: list[Pose], res: int) -> dict[str, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--frames", type=int, default=14)
     parser.add_argument("--seed", type=int, default=3)
     args = parser.parse_args()

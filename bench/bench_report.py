@@ -59,7 +59,7 @@ def _timed(fn, repeats: int) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     parser.add_argument("--run", default=None, help="a finished run folder to take the records from")
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()

@@ -332,7 +332,7 @@ def compare_views(reference: Path, rounds: int) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], allow_abbrev=False)
     parser.add_argument("--reference", type=Path, default=DEFAULT_REFERENCE,
                         help=f"checkout of the reference commit ({REFERENCE_COMMIT}) for the views/moves comparison")
     parser.add_argument("--rounds", type=int, default=3, help="alternating now/reference processes")

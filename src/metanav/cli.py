@@ -90,8 +90,10 @@ def _add_debug(parser: argparse.ArgumentParser, default: object) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    # allow_abbrev=False everywhere: `--epi 3` is an error, not --episodes (a later flag could make it ambiguous)
     parser = argparse.ArgumentParser(
-        prog="metanav", description=textwrap.fill(DESCRIPTION, 100), epilog=EPILOG, formatter_class=HelpFormatter
+        prog="metanav", description=textwrap.fill(DESCRIPTION, 100), epilog=EPILOG, formatter_class=HelpFormatter,
+        allow_abbrev=False,
     )
     parser.add_argument("--version", action=_VersionAction)
     _add_debug(parser, False)
@@ -100,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
         example = getattr(module, "EXAMPLE", None)
         cmd = sub.add_parser(
             module.NAME, help=module.HELP, description=module.HELP[:1].upper() + module.HELP[1:] + ".",
-            epilog=f"example:\n  {example}" if example else None, formatter_class=HelpFormatter,
+            epilog=f"example:\n  {example}" if example else None, formatter_class=HelpFormatter, allow_abbrev=False,
         )
         module.add_arguments(cmd)
         _add_debug(cmd, argparse.SUPPRESS)  # `metanav eval --debug` works too, without undoing `metanav --debug eval`

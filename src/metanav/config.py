@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Union, get_args, get_origin, get_type_hints
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
@@ -180,13 +181,56 @@ def _plain_error(cfg: DictConfig, exc: Exception, value: str, key: str | None = 
     return f"{full_key} takes {expected}, not {value}"
 
 
+CONFIG_FILE_NAME = "config.yaml"  # what a run folder holds (metanav.evaluation.run.rundir.CONFIG_FILE)
+
+
+def read_config_file(path: str | Path) -> DictConfig:
+    """The settings of a saved config file (a run folder's ``config.yaml``, or the folder itself), as
+    a tree not yet merged; ``ConfigError`` in one line when it is missing, unreadable, not YAML or
+    holds no settings."""
+    given = Path(path).expanduser()
+    file = given / CONFIG_FILE_NAME if given.is_dir() else given
+    if not file.is_file():
+        where = f"{given} is a folder without {CONFIG_FILE_NAME}" if given.is_dir() else f"{file} does not exist"
+        raise ConfigError(f"config file: {where}; give the {CONFIG_FILE_NAME} of a run folder")
+    try:
+        text = file.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {file} is not a text file; give the {CONFIG_FILE_NAME} of a run folder") from None
+    except OSError as exc:
+        raise ConfigError(f"config file {file} cannot be read: {exc.strerror or exc}") from None
+    try:
+        tree = OmegaConf.create(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ConfigError(f"config file {file} is not valid YAML{where} ({problem}); give the {CONFIG_FILE_NAME} "
+                          "of a run folder") from None
+    if not isinstance(tree, DictConfig) or not len(tree):
+        raise ConfigError(f"config file {file} holds no settings (a run folder's {CONFIG_FILE_NAME} has sections "
+                          "such as eval: and planner:)")
+    return tree
+
+
 def load_config(
-    preset: str = "fast", agent: str | None = None, overrides: Iterable[str] = ()
+    preset: str = "fast", agent: str | None = None, overrides: Iterable[str] = (), *, base: str | Path | None = None
 ) -> MetaNavConfig:
-    """Build the resolved, validated config. Raises ``ConfigError`` naming any unknown name or key."""
+    """Build the resolved, validated config. Raises ``ConfigError`` naming any unknown name or key.
+
+    ``base``: a saved config file (:func:`read_config_file`) instead of ``preset``: the preset it
+    names, then its settings (a run folder's ``config.yaml`` holds them all), then ``agent`` and
+    ``overrides`` as usual.
+    """
     cfg = OmegaConf.structured(MetaNavConfig)
     OmegaConf.set_struct(cfg, True)
-    cfg = _merge(cfg, _load_named("presets", preset), f"preset {preset!r}")
+    if base is not None:
+        tree = read_config_file(base)
+        preset = str(tree.get("preset") or "fast")
+        cfg = _merge(cfg, _load_named("presets", preset), f"preset {preset!r} (named by {base})")
+        cfg = _merge(cfg, tree, f"config file {base}")
+    else:
+        cfg = _merge(cfg, _load_named("presets", preset), f"preset {preset!r}")
     cfg.preset = preset
     if agent is not None:
         cfg = _merge(cfg, _load_named("agents", agent), f"agent {agent!r}")

@@ -25,9 +25,9 @@ def test_sweep_keys_and_values():
 
 
 def test_run_many_shares_episodes_and_writes_combined_report(tmp_path, monkeypatch):
-    import metanav.evaluation.run.experiments as ex
+    from metanav.evaluation.run import harness  # run_many loads the episodes through the harness's preflight
 
-    monkeypatch.setattr(ex, "load_episodes", lambda config: F.make_goat_episodes(3))
+    monkeypatch.setattr(harness, "load_episodes", lambda config: F.make_goat_episodes(3))
     flags = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=50"]
     items = [(f"replan_interval={v}", load_config("fast", "metanav", [*flags, f"planner.replan_interval={v}"]),
               tmp_path / f"replan_interval={v}") for v in (1, 3)]

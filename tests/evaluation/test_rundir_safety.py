@@ -17,7 +17,7 @@ import pytest
 from metanav.cli import main
 from metanav.commands.demo import demo_config
 from metanav.config import load_config
-from metanav.evaluation.run import experiments, harness, rundir
+from metanav.evaluation.run import harness, rundir
 from metanav.evaluation.run.experiments import ABLATION_VARIANTS, run_many, write_combined
 from metanav.evaluation.run.harness import run_evaluation
 
@@ -52,8 +52,7 @@ def one_line_error(err: str) -> str:
 def fake_stack(monkeypatch: pytest.MonkeyPatch) -> list:
     """The command line runs the fake world: three fake episodes and the stand-in agent."""
     episodes = F.make_goat_episodes(3)
-    for module in (harness, experiments):
-        monkeypatch.setattr(module, "load_episodes", lambda config: episodes[: int(config.eval.episodes)])
+    monkeypatch.setattr(harness, "load_episodes", lambda config: episodes[: int(config.eval.episodes)])
     monkeypatch.setattr(harness, "DefaultFactory", F.FakeFactory)
     return episodes
 

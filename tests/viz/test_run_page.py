@@ -207,11 +207,11 @@ def test_failure_causes_table_and_filter_values(tmp_path):
 
 
 def test_ablation_folder_gets_a_comparison_page_with_deltas_and_maps(tmp_path, monkeypatch):
-    import metanav.evaluation.run.experiments as ex
+    from metanav.evaluation.run import harness
     from metanav.evaluation.run.experiments import run_many, write_combined
     from metanav.evaluation.scoring.paired import report_paired
 
-    monkeypatch.setattr(ex, "load_episodes", lambda config: F.make_goat_episodes(2))
+    monkeypatch.setattr(harness, "load_episodes", lambda config: F.make_goat_episodes(2))
 
     out = tmp_path / "ablate"
     items = [(label, _fake_config("eval.pictures=-1"), out / label) for label in ("metanav", "no-reflection")]

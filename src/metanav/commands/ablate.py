@@ -31,8 +31,10 @@ def run(args: argparse.Namespace) -> int:
     )
 
     variants = parse_values(args.variants)
-    out = Path(args.out) if args.out else Path("outputs") / "ablate" / args.benchmark
-    items = [(v, build_config(args, agent=v), out / v) for v in variants]
+    configs = [build_config(args, agent=v) for v in variants]
+    benchmark = str(configs[0].eval.benchmark)
+    out = Path(args.out) if args.out else Path("outputs") / "ablate" / benchmark
+    items = [(v, config, out / v) for v, config in zip(variants, configs)]
     if args.print_config:
         print_configs([(label, config) for label, config, _ in items])
         return 0
@@ -42,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     if summaries is None:
         return 0
     rows = list(zip(labels, summaries))
-    table = write_combined(out, f"Ablation on {args.benchmark} ({args.preset} preset)", rows, "architecture variant",
+    table = write_combined(out, f"Ablation on {benchmark} ({configs[0].preset} preset)", rows, "architecture variant",
                            kind="ablate")
     print(table)
     from metanav.evaluation.scoring.paired import report_paired

@@ -236,25 +236,29 @@ def check_compare_out(out: Path) -> None:
     """Refuse an ``--out`` whose reports compare did not write: a run folder of ``eval``, an
     ablate / sweep folder, or a folder with a report.md / report.html but no compare.json."""
     from metanav.evaluation.run.rundir import (
+        COMPARISON_FILE,
         CONFIG_FILE,
         EPISODES_FILE,
         EXPERIMENT_FILE,
+        PAGE_FILE,
         REPORT_FILE,
+        SUMMARY_FILE,
         RunDirError,
         check_out_path,
     )
 
     check_out_path(out)
-    if (out / CONFIG_FILE).is_file() or (out / EPISODES_FILE).is_file():
+    if any((out / name).is_file() for name in (CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE)):
         raise RunDirError(f"{out} is the run folder of one evaluation; give compare a folder of its own with --out")
     if (out / EXPERIMENT_FILE).is_file():
         raise RunDirError(f"{out} holds an ablate / sweep experiment; give compare a folder of its own with --out")
-    foreign = [name for name in (REPORT_FILE, "report.html") if (out / name).exists()]
-    if foreign and not (out / "compare.json").is_file():
+    foreign = [name for name in (REPORT_FILE, PAGE_FILE) if (out / name).exists()]
+    if foreign and not (out / COMPARISON_FILE).is_file():
         raise RunDirError(f"{out} holds {', '.join(foreign)} that compare did not write; use another --out")
 
 
 def _write_out(out: Path, result: dict[str, Any], rows: list, table: str, paired: str, conventions: str) -> None:
+    from metanav.evaluation.run.rundir import COMPARISON_FILE
     from metanav.viz.plots import plot_calls, plot_configurations
 
     out.mkdir(parents=True, exist_ok=True)
@@ -270,10 +274,10 @@ def _write_out(out: Path, result: dict[str, Any], rows: list, table: str, paired
     (out / "compare.md").write_text(
         f"# Comparison ({bench})\n{warning}\n{table}\n\n{paired}\n{conventions}\n\nRuns:\n{sources}\n\n"
         "![SR/SPL](compare_sr_spl.png)\n\n![calls](compare_calls.png)\n", encoding="utf-8")
-    (out / "compare.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+    (out / COMPARISON_FILE).write_text(json.dumps(result, indent=2, allow_nan=False) + "\n", encoding="utf-8")
     from metanav.viz.html import write_comparison_page
 
     page = write_comparison_page(out, [(r["label"], Path(r["dir"])) for r in result["runs"]],
                                  result["paired_by_configuration"], title=f"Comparison ({bench})",
                                  reference=result["reference"])
-    print(f"written: {out / 'compare.md'}, {out / 'compare.json'}, {page}", file=sys.stderr)
+    print(f"written: {out / 'compare.md'}, {out / COMPARISON_FILE}, {page}", file=sys.stderr)

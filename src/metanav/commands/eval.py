@@ -23,14 +23,15 @@ def run(args: argparse.Namespace) -> int:
     from metanav.commands.options import build_config, default_out, interrupted, print_configs
 
     config = build_config(args)
+    label = str(config.agent.name)
     if args.print_config:
-        print_configs([(args.agent, config)])
+        print_configs([(label, config)])
         return 0
-    out = Path(args.out) if args.out else default_out("eval", args, args.agent)
+    out = Path(args.out) if args.out else default_out("eval", str(config.eval.benchmark), label)
     if args.dry_run:
         from metanav.evaluation.run.plan import plan_runs
 
-        for plan in plan_runs([(args.agent, config, out)]):
+        for plan in plan_runs([(label, config, out)]):
             print(plan.describe())
         return 0
     from metanav.evaluation.run.harness import run_evaluation
@@ -38,10 +39,10 @@ def run(args: argparse.Namespace) -> int:
     from metanav.evaluation.scoring.report import comparison_table
 
     try:
-        summary = run_evaluation(config, out, label=args.agent)
+        summary = run_evaluation(config, out, label=label)
     except KeyboardInterrupt:
         raise interrupted([out]) from None
-    print(comparison_table([(args.agent, summary)], first_header="agent"))
+    print(comparison_table([(label, summary)], first_header="agent"))
     from metanav.evaluation.scoring.report import conventions_line
     from metanav.evaluation.scoring.seeds import describe_split
 

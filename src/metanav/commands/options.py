@@ -3,18 +3,21 @@
 Each flag is sugar for a config key (``--episodes 30`` ≡ ``eval.episodes=30``); trailing
 ``key=value`` overrides are applied after the flags, and everything goes through
 :func:`metanav.config.load_config`, so an unknown preset, agent or key is an error naming it before
-any episode runs.
+any episode runs. The base is a preset (``--preset``, default ``fast``) or a saved config file
+(``--config RUN/config.yaml``); a flag and an override that set one key to two values are refused,
+as is ``--model`` without a model backend.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from metanav.config import ConfigError, MetaNavConfig, available, load_config
 from metanav.evaluation.config import EvalConfig
-from metanav.evaluation.run.harness import BENCHMARKS, EXECUTORS, check_eval_settings
+from metanav.evaluation.run.harness import BENCHMARKS, EXECUTORS, check_settings
 from metanav.evaluation.run.rundir import EPISODES_FILE, read_finished
 from metanav.evaluation.wording import plural
 from metanav.perception.config import PerceptionConfig
@@ -42,13 +45,19 @@ def add_run_arguments(parser: argparse.ArgumentParser, agent: bool = True) -> No
     ``fast`` preset); ``--print-config`` shows what a command line resolves to.
     """
     e, r, p = EvalConfig(), ReasoningConfig(), PerceptionConfig()
-    parser.add_argument("--benchmark", choices=BENCHMARKS, default="goat", help="which benchmark (default: goat)")
+    # None = not given: the preset's (or --config file's) value stands; the defaults shown are the fast preset's
+    parser.add_argument("--benchmark", choices=BENCHMARKS, default=None, help="which benchmark (default: goat)")
     if agent:
-        parser.add_argument("--agent", default="metanav", metavar="NAME",
-                            help=f"agent variant, one of: {', '.join(available('agents'))} (default: metanav)")
-    parser.add_argument("--preset", default="fast", metavar="NAME",
+        parser.add_argument("--agent", default=None, metavar="NAME",
+                            help=f"agent variant, one of: {', '.join(available('agents'))} (default: metanav, or "
+                            "the --config file's)")
+    parser.add_argument("--preset", default=None, metavar="NAME",
                         help=f"settings preset, one of: {', '.join(available('presets'))}; fast = embedded default "
                         "with 320² views, paper = the paper's 1280² settings (default: fast)")
+    parser.add_argument("--config", default=None, metavar="FILE",
+                        help="start from a saved config (a run folder's config.yaml, or the folder) instead of a "
+                        "preset; flags and key=value overrides apply on top, so `--config RUN/config.yaml "
+                        "--episodes 100 --out RUN` grows RUN (default: none, the preset)")
     parser.add_argument("--reasoning", choices=("offline", "openai"), default=None,
                         help=f"reasoning backend; openai reads OPENAI_BASE_URL / OPENAI_API_KEY (default: {r.backend})")
     parser.add_argument("--model", default=None, metavar="NAME", help=f"model name for the openai backend (default: {r.model})")
@@ -93,26 +102,112 @@ def flag_overrides(args: argparse.Namespace) -> list[str]:
     return out
 
 
-def build_config(args: argparse.Namespace, agent: str | None = None, extra: Sequence[str] = ()) -> MetaNavConfig:
-    """The resolved config of a run: preset, agent variant, flags, then key=value overrides."""
-    name = agent if agent is not None else getattr(args, "agent", "metanav")
-    config = load_config(args.preset, name, [*flag_overrides(args), *args.overrides, *extra])
+def _flag_name(attr: str) -> str:
+    return "--" + attr.replace("_", "-")
+
+
+def _given_flags(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """``(flag as typed, key=value)`` for every flag given."""
+    named = [f"{_flag_name(attr)} {getattr(args, attr)}" for attr in FLAG_KEYS if getattr(args, attr, None) is not None]
+    if getattr(args, "no_progress", False):
+        named.append("--no-progress")
+    if getattr(args, "allow_offline_fallback", False):
+        named.append("--allow-offline-fallback")
+    return list(zip(named, flag_overrides(args)))
+
+
+def _key_and_value(item: str) -> tuple[str, object]:
+    """``"eval.episodes=10"`` → ``("eval.episodes", 10)``, the value read as the config reads it."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from metanav.config import parse_overrides
+
+    key, _, raw = item.partition("=")
+    key = key.strip()
+    tree = parse_overrides([item])[0][1]
+    try:
+        value = OmegaConf.select(tree, key)
+        value = OmegaConf.to_container(value) if OmegaConf.is_config(value) else value
+    except OmegaConfBaseException:  # an interpolation (${…}) cannot be read on its own: compare the text
+        value = raw.strip()
+    if key == FLAG_KEYS["data"] and isinstance(value, str) and value:
+        value = str(Path(value).expanduser().resolve())
+    return key, value
+
+
+def check_conflicts(args: argparse.Namespace, extra: Sequence[str] = (), extra_source: str = "") -> None:
+    """Refuse a command line that sets one key twice to different values: a flag and a trailing
+    override (``--episodes 5 eval.episodes=10``), or either and a key the command sets itself
+    (``extra``, e.g. the swept setting of ``sweep``, described by ``extra_source``)."""
+    given = [(flag, *_key_and_value(item)) for flag, item in _given_flags(args)]
+    given += [(item, *_key_and_value(item)) for item in args.overrides]
+    for i, (a, key, value) in enumerate(given):
+        for b, other_key, other in given[i + 1:]:
+            if key == other_key and value != other:
+                raise ConfigError(f"{a} and {b} set {key} to different values; give it once")
+    if extra:
+        swept = {_key_and_value(item)[0] for item in extra}
+        for a, key, _ in given:
+            if key in swept:
+                raise ConfigError(f"{a} sets {key}, which {extra_source or 'this command'} sets itself; drop {a}")
+
+
+def build_config(
+    args: argparse.Namespace, agent: str | None = None, extra: Sequence[str] = (), extra_source: str = ""
+) -> MetaNavConfig:
+    """The resolved config of a run: a preset (or the ``--config`` file), the agent variant, the
+    flags, then the key=value overrides, then ``extra`` (keys the command sets itself, such as the
+    swept value; a flag or override of the same key is refused)."""
+    check_conflicts(args, extra, extra_source)
+    overrides = [*flag_overrides(args), *args.overrides, *extra]
+    base = getattr(args, "config", None)
+    name = agent if agent is not None else getattr(args, "agent", None)
+    if base is None:
+        config = load_config(args.preset or "fast", name or "metanav", overrides)
+    else:
+        if args.preset is not None:
+            raise ConfigError(f"--config {base} already holds a preset's settings; drop --preset (or --config)")
+        if name is not None and name not in available("agents"):
+            raise ConfigError(f"unknown agent {name!r}; choose one of: {', '.join(available('agents'))}")
+        saved = load_config(base=base)
+        if agent is None and name is not None and name != saved.agent.name:
+            # an agent file only sets what differs from the full agent: on another agent's settings it
+            # would mix the two
+            raise ConfigError(f"--config {base} is a run of agent {saved.agent.name}, not {name}; drop --agent "
+                              "(or --config, to start from the preset)")
+        if agent is not None and saved.agent.name != "metanav":
+            raise ConfigError(f"--config {base} is a run of agent {saved.agent.name}; each variant is applied to the "
+                              "full agent's settings, so give the config.yaml of a metanav run")
+        config = load_config(base=base, agent=agent, overrides=overrides)
+    if getattr(args, "model", None) is not None and config.reasoning.backend == "offline":
+        raise ConfigError(f"--model {args.model} names a model of the openai backend, and the offline backend "
+                          "uses none: add --reasoning openai (or drop --model)")
     check_config(config)
+    _warn_workers(args, config)
     return config
 
 
+def _warn_workers(args: argparse.Namespace, config: MetaNavConfig) -> None:
+    """One line on stderr (once per command) when the local workers outnumber the cores here."""
+    from metanav.evaluation.run.workers import available_cores
+
+    workers, cores = int(config.eval.workers), available_cores()
+    if config.eval.executor != "local" or workers <= cores or getattr(args, "_warned_workers", False):
+        return
+    args._warned_workers = True
+    command = f"metanav {getattr(args, 'command', None) or 'eval'}"
+    print(f"{command}: warning: {workers} workers on {cores} CPU cores: they take turns, so the run is no faster "
+          f"than with --workers {cores} (the results are the same)", file=sys.stderr)
+
+
 def check_config(config: MetaNavConfig) -> None:
-    """Every check that needs no file and no episode: harness settings and the camera.
+    """Every check that needs no file and no episode: harness settings, the camera, the runner's
+    (:func:`metanav.evaluation.run.harness.check_settings`).
 
     Run before any folder is written, so a bad value (``sensor.width=-5``) leaves nothing behind.
     """
-    from metanav.envs.config import check_sensor
-
-    check_eval_settings(config)
-    try:
-        check_sensor(config.sensor)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from exc
+    check_settings(config)
 
 
 def print_configs(items: Sequence[tuple[str, MetaNavConfig]]) -> None:
@@ -152,6 +247,6 @@ def plan_or_run(items: Sequence[tuple[str, MetaNavConfig, Path]], dry_run: bool)
         raise interrupted([folder for _, _, folder in items]) from None
 
 
-def default_out(kind: str, args: argparse.Namespace, name: str) -> Path:
+def default_out(kind: str, benchmark: str, name: str) -> Path:
     """``outputs/<kind>/<benchmark>-<name>``: a stable default, so re-running resumes."""
-    return Path("outputs") / kind / f"{args.benchmark}-{name}"
+    return Path("outputs") / kind / f"{benchmark}-{name}"

@@ -35,9 +35,13 @@ def run(args: argparse.Namespace) -> int:
     values = parse_values(args.values)
     from metanav.evaluation.scoring.seeds import refuse_tuning_on_report_seeds
 
-    refuse_tuning_on_report_seeds(build_config(args), "sweep")
-    out = Path(args.out) if args.out else Path("outputs") / "sweep" / f"{args.benchmark}-{args.param}"
-    items = [(f"{args.param}={v}", build_config(args, extra=[f"{key}={v}"]), out / f"{args.param}={v}") for v in values]
+    source = f"--param {args.param}"
+    base = build_config(args, extra=[f"{key}={values[0]}"], extra_source=source)
+    refuse_tuning_on_report_seeds(base, "sweep")
+    benchmark = str(base.eval.benchmark)
+    out = Path(args.out) if args.out else Path("outputs") / "sweep" / f"{benchmark}-{args.param}"
+    items = [(f"{args.param}={v}", build_config(args, extra=[f"{key}={v}"], extra_source=source), out / f"{args.param}={v}")
+             for v in values]
     if args.print_config:
         print_configs([(label, config) for label, config, _ in items])
         return 0
@@ -51,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     plot_sensitivity(args.param, values, summaries, out / f"sensitivity_{args.param}.png")
     rows = [(label, s) for (label, _, _), s in zip(items, summaries)]
     table = write_combined(
-        out, f"Sensitivity to {args.param} ({key}) on {args.benchmark}", rows, args.param,
+        out, f"Sensitivity to {args.param} ({key}) on {benchmark}", rows, args.param,
         extra_md=f"![sensitivity](sensitivity_{args.param}.png)\n\n", kind=kind,
     )
     print(table)

@@ -203,6 +203,16 @@ def _valid_depth(depth: np.ndarray, dmin: float, dmax: float) -> np.ndarray:
         return np.isfinite(depth) & (depth >= dmin) & (depth <= dmax)
 
 
+def check_config(config: MappingConfig) -> None:
+    """Raise ``ValueError`` naming a mapping setting the grid cannot be built with (the harness checks
+    this before a run writes anything; the grid itself is built at an episode's first step)."""
+    for name in ("voxel_size_m", "truncation_m", "max_depth_m"):
+        if not float(getattr(config, name)) > 0:
+            raise ValueError(f"mapping.{name} must be positive, got {getattr(config, name)}")
+    if config.min_depth_m >= config.max_depth_m:
+        raise ValueError(f"mapping.min_depth_m must be below mapping.max_depth_m, got {config.min_depth_m} >= {config.max_depth_m}")
+
+
 class VoxelMap:
     """Dense, growing three-state TSDF grid anchored at the floor under the first pose.
 
@@ -212,10 +222,7 @@ class VoxelMap:
     """
 
     def __init__(self, config: MappingConfig, anchor: np.ndarray) -> None:
-        if config.voxel_size_m <= 0 or config.truncation_m <= 0 or config.max_depth_m <= 0:
-            raise ValueError("voxel_size_m, truncation_m and max_depth_m must be positive")
-        if config.min_depth_m >= config.max_depth_m:
-            raise ValueError("min_depth_m must be below max_depth_m")
+        check_config(config)
         self.config = config
         self.voxel = float(config.voxel_size_m)
         self.anchor = np.asarray(anchor, dtype=np.float64).reshape(3).copy()

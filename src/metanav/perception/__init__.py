@@ -51,6 +51,34 @@ def available_backends() -> list[str]:
     return sorted(_BACKENDS)
 
 
+def _resolve(
+    config: PerceptionConfig, vocabulary: Sequence[str] | None
+) -> tuple[PerceptionConfig, str, str | Factory]:
+    """The config with the benchmark vocabulary in it, the backend's name and its registry entry."""
+    if vocabulary is not None:
+        names = [str(v) for v in vocabulary if str(v).strip()]
+        if not names:
+            raise ValueError("the benchmark vocabulary given to perception is empty")
+        config = dataclasses.replace(config, vocabulary=names)
+    name = _ALIASES.get(config.backend, config.backend)
+    entry = _BACKENDS.get(name)
+    if entry is None:
+        raise ValueError(f"unknown perception backend {config.backend!r}; choose one of: {', '.join(available_backends())}")
+    return config, name, entry
+
+
+def _lazy_class(name: str, entry: str) -> Factory:
+    module_name, cls_name = entry.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise ValueError(
+            f"perception backend {name!r} needs module {exc.name!r}, which is not installed "
+            f"(for yolo-world-sam: pip install 'metanav[yolo]')"
+        ) from exc
+    return getattr(module, cls_name)
+
+
 def build_perception(
     config: PerceptionConfig,
     sensor_categories: dict[int, str] | None = None,
@@ -61,28 +89,26 @@ def build_perception(
     ``sensor_categories``: the semantic sensor's id → category table (gt only needs it);
     ``vocabulary``: the benchmark vocabulary, replacing ``config.vocabulary`` when given.
     """
-    if vocabulary is not None:
-        names = [str(v) for v in vocabulary if str(v).strip()]
-        if not names:
-            raise ValueError("the benchmark vocabulary given to perception is empty")
-        config = dataclasses.replace(config, vocabulary=names)
-    name = _ALIASES.get(config.backend, config.backend)
-    entry = _BACKENDS.get(name)
-    if entry is None:
-        raise ValueError(f"unknown perception backend {config.backend!r}; choose one of: {', '.join(available_backends())}")
-    if isinstance(entry, str):
-        module_name, cls_name = entry.split(":")
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            raise ValueError(
-                f"perception backend {name!r} needs module {exc.name!r}, which is not installed "
-                f"(for yolo-world-sam: pip install 'metanav[yolo]')"
-            ) from exc
-        factory: Factory = getattr(module, cls_name)
-    else:
-        factory = entry
+    config, name, entry = _resolve(config, vocabulary)
+    factory = _lazy_class(name, entry) if isinstance(entry, str) else entry
     return factory(config, sensor_categories)
 
 
-__all__ = ["Perception", "PerceptionConfig", "available_backends", "build_perception", "register_backend"]
+def check_perception(config: PerceptionConfig, vocabulary: Sequence[str] | None = None) -> None:
+    """Every check :func:`build_perception` makes that needs no scene and loads no model: the backend
+    name, the vocabulary, and the backend's own settings — the gt backend is built (it is cheap), a
+    lazily imported one runs its ``check_config(config)`` when it has one (yolo-world-sam: the
+    weights files, ultralytics, CLIP's text encoder). Raises what building it would raise."""
+    config, name, entry = _resolve(config, vocabulary)
+    if not isinstance(entry, str):
+        if entry is _build_gt:
+            entry(config, {})
+        return  # a registered factory: nothing to check short of building it
+    check = getattr(_lazy_class(name, entry), "check_config", None)
+    if callable(check):
+        check(config)
+
+
+__all__ = [
+    "Perception", "PerceptionConfig", "available_backends", "build_perception", "check_perception", "register_backend",
+]

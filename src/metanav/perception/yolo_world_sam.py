@@ -192,11 +192,31 @@ def _config_of(config: Any) -> PerceptionConfig:
     return getattr(config, "perception", config)
 
 
+def _check_min_confidence(cfg: PerceptionConfig) -> None:
+    if not 0.0 <= float(cfg.min_confidence) <= 1.0:
+        raise ValueError(f"perception.min_confidence must lie in [0, 1], got {cfg.min_confidence}")
+
+
 class YoloWorldSamPerception:
     """YOLO-World boxes + SAM masks; implements :class:`metanav.perception.base.Perception`."""
 
+    @staticmethod
+    def check_config(config: PerceptionConfig) -> None:
+        """Every check the constructor makes before it loads a model: the confidence threshold, both
+        weights files, ultralytics installed, and (with a vocabulary) CLIP's text encoder. Loads
+        nothing, so the harness runs it before any file of the run is written (``--dry-run`` too)."""
+        cfg = _config_of(config)
+        _check_min_confidence(cfg)
+        check_weights_file(cfg.yolo_world_weights, "yolo_world_weights", "yolov8x-worldv2.pt")
+        check_weights_file(cfg.sam_weights, "sam_weights", "sam_l.pt")
+        if importlib.util.find_spec("ultralytics") is None:
+            raise ImportError(f"the yolo-world-sam perception backend needs ultralytics: {INSTALL_HINT}")
+        if build_vocabulary(cfg.vocabulary, None, cfg.ignore_categories):
+            check_clip_text_encoder()
+
     def __init__(self, config: PerceptionConfig, categories: dict[int, str] | None = None) -> None:
         cfg = _config_of(config)
+        _check_min_confidence(cfg)
         yolo_path = check_weights_file(cfg.yolo_world_weights, "yolo_world_weights", "yolov8x-worldv2.pt")
         sam_path = check_weights_file(cfg.sam_weights, "sam_weights", "sam_l.pt")
         vocabulary = build_vocabulary(cfg.vocabulary, categories, cfg.ignore_categories)
@@ -228,8 +248,7 @@ class YoloWorldSamPerception:
         self, cfg: PerceptionConfig, vocabulary: list[str], detector: Any, segmenter: Any,
         vocabulary_set: list[str] | None = None,
     ) -> None:
-        if not 0.0 <= float(cfg.min_confidence) <= 1.0:
-            raise ValueError(f"perception.min_confidence must lie in [0, 1], got {cfg.min_confidence}")
+        _check_min_confidence(cfg)
         self.config = cfg
         self.detector = detector
         self.segmenter = segmenter

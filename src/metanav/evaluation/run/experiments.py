@@ -14,15 +14,17 @@ from pathlib import Path
 from typing import Any
 
 from metanav.config import ConfigError, MetaNavConfig
-from metanav.evaluation.run.harness import Factory, load_episodes, run_evaluation
+from metanav.evaluation.run import harness
+from metanav.evaluation.run.harness import Factory
 from metanav.evaluation.run.rundir import (
+    COMPARISON_FILE,
     CONFIG_FILE,
     EPISODES_FILE,
     EXPERIMENT_FILE,
+    PAGE_FILE,
     REPORT_FILE,
     RunDirError,
     check_out_path,
-    check_run_dir,
     write_json,
 )
 from metanav.evaluation.scoring.report import comparison_table
@@ -77,31 +79,35 @@ def run_many(
     """Run every (label, config, folder) on the episodes of the first config; return summaries."""
     if not items:
         raise ConfigError("nothing to run")
-    for _, config, folder in items:
-        check_run_dir(folder, config)  # refuses a folder of a different config before anything runs
     from metanav.evaluation.run.version import current_fingerprint
 
     version = current_fingerprint()
-    episodes = load_episodes(items[0][1])
+    factory = factory if factory is not None else harness.DefaultFactory()
+    # every run's checks before the first one starts (what --dry-run checks): a bad value in the
+    # last configuration, or a folder of a different config, fails before anything is written
+    episodes = harness.preflight_runs([(config, folder) for _, config, folder in items], factory=factory)
     summaries = []
     for i, (label, config, folder) in enumerate(items, start=1):
         left = len(items) - i
         after = f"{plural(left, 'configuration')} left after it" if left else "the last one"
         print(f"configuration {i} of {len(items)}: {label} → {folder} ({after})", file=sys.stderr, flush=True)
-        summaries.append(
-            run_evaluation(config, folder, episodes=episodes, factory=factory, label=label, episodes_version=version)
-        )
+        summaries.append(harness.run_checked(config, folder, episodes, factory, label=label, episodes_version=version))
     return summaries
 
 
 def check_combined_dir(out: Path, kind: str, labels: Sequence[str]) -> None:
     """Refuse a combined folder whose report this experiment would overwrite without having written
-    it: a run folder of ``metanav eval``, a folder with a foreign ``report.md``, another kind of
+    it: a run folder of ``metanav eval``, a comparison of ``metanav compare``, a folder with a foreign
+    ``report.md`` or ``report.html``, another kind of
     experiment (``ablate`` vs ``sweep:<param>``), or one whose report has rows this run would drop."""
     out = Path(out)
     check_out_path(out)
+    command = kind.split(":")[0]
     if (out / CONFIG_FILE).is_file() or (out / EPISODES_FILE).is_file():
-        raise RunDirError(f"{out} is the run folder of one evaluation; give {kind.split(':')[0]} a folder of its own with --out")
+        raise RunDirError(f"{out} is the run folder of one evaluation; give {command} a folder of its own with --out")
+    if (out / COMPARISON_FILE).is_file():
+        raise RunDirError(f"{out} holds a comparison written by metanav compare ({COMPARISON_FILE}, {PAGE_FILE}); "
+                          f"give {command} a folder of its own with --out")
     marker = out / EXPERIMENT_FILE
     if marker.is_file():
         try:
@@ -116,8 +122,10 @@ def check_combined_dir(out: Path, kind: str, labels: Sequence[str]) -> None:
                 f"{out} already reports {', '.join(dropped)}, which this run leaves out; add them back "
                 "(an experiment folder can grow, not shrink) or use another --out"
             )
-    elif (out / REPORT_FILE).exists():
-        raise RunDirError(f"{out} holds a {REPORT_FILE} no ablate or sweep wrote; use another --out")
+    else:
+        foreign = [name for name in (REPORT_FILE, PAGE_FILE) if (out / name).exists()]
+        if foreign:
+            raise RunDirError(f"{out} holds {' and '.join(foreign)} that no ablate or sweep wrote; use another --out")
 
 
 def write_combined(

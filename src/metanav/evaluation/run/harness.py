@@ -2,11 +2,12 @@
 
 ``run_evaluation(config, out_dir)`` is what ``metanav eval`` calls. It
 
-1. checks the settings and loads the episodes (the embedded benchmark from
-   ``metanav.envs.embedded.make_embedded_episodes``, or real files through ``metanav.benchmarks`` loaders when
-   ``eval.data`` names them) — all before any episode runs;
-2. prepares the run folder (a folder holding a different config is an error) and reads back the
-   episodes a killed run already finished;
+1. makes every check before anything is written — :func:`preflight_runs`, which ``--dry-run`` calls
+   too: the settings, the run folder (a folder holding a different config is an error), the
+   episodes (the embedded benchmark from ``metanav.envs.embedded.make_embedded_episodes``, or real
+   files through ``metanav.benchmarks`` loaders when ``eval.data`` names them) and what each worker
+   builds (:meth:`DefaultFactory.preflight`: vocabulary, environment, perception, reasoning, agent);
+2. writes the run folder's ``config.yaml`` and reads back the episodes a killed run already finished;
 3. runs the missing ones on ``eval.workers`` workers — in process for one, a fork-server process
    pool (workers pinned to their share of the cores: ``metanav.evaluation.run.workers``), or Ray
    actors — each worker building its own environment and reasoning backend and a
@@ -80,6 +81,20 @@ def check_eval_settings(config: MetaNavConfig) -> None:
         raise ConfigError(f"benchmark data {e.data!r} does not exist")
 
 
+def check_settings(config: MetaNavConfig) -> None:
+    """Every check of a config that needs no file, no episode and no backend: the harness settings
+    (:func:`check_eval_settings`), the camera and the runner's own (``agent.max_steps``)."""
+    from metanav.envs.config import check_sensor
+    from metanav.evaluation.run.runner import check_run_settings
+
+    check_eval_settings(config)
+    try:
+        check_sensor(config.sensor)
+        check_run_settings(config)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+
+
 def env_kind(config: MetaNavConfig) -> str:
     """``embedded`` or ``habitat``: the one option that switches embedded ↔ real benchmark."""
     if config.eval.env != "auto":
@@ -96,6 +111,20 @@ def load_episodes(config: MetaNavConfig) -> list[Episode]:
 
         return list(make_embedded_episodes(e.benchmark, n, int(e.seed), config))[:n]
     return load_benchmark_files(str(e.benchmark), str(e.data))[:n]
+
+
+def check_episodes(episodes: Sequence[Episode]) -> None:
+    """Raise :class:`ConfigError` for an episode list a run cannot use: empty, a repeated key
+    (scene|episode id: the log is read back by key), or an episode without subtasks."""
+    if not episodes:
+        raise ConfigError("there is no episode to run (the benchmark files hold none)")
+    keys = [episode_key(ep) for ep in episodes]
+    if len(set(keys)) != len(keys):
+        dup = sorted({k for k in keys if keys.count(k) > 1})
+        raise ConfigError(f"episode keys (scene|episode id) repeat: {dup[:5]}")
+    empty = [key for key, ep in zip(keys, episodes) if not ep.subtasks]
+    if empty:
+        raise ConfigError(f"episode {empty[0]} has no subtasks" + (f" (and {len(empty) - 1} more)" if len(empty) > 1 else ""))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -117,10 +146,20 @@ class DefaultFactory:
     """The real stack: embedded or habitat env, the configured reasoning backend, MetaNav agents."""
 
     def preflight(self, config: MetaNavConfig) -> None:
-        """Fail before any episode runs when the chosen environment cannot be built here."""
+        """Build, once, what each worker builds before its first episode, and check it — loading no
+        model and no scene, writing nothing: the benchmark vocabulary (a missing or empty vocabulary
+        file), the environment (habitat-sim installed), the perception backend's settings and files
+        (:func:`metanav.perception.check_perception`: yolo-world-sam's weights), the mapping settings,
+        the reasoning backend (its settings; for a model endpoint, a missing key or URL, a dead
+        endpoint or an unknown model: one listing / 1-token request) and an agent built on it (the
+        agent, planner and reflection settings). A problem is a :class:`ConfigError` (a missing
+        optional package an ``ImportError``)."""
+        from metanav.agent import build_agent
         from metanav.evaluation.run.vocabulary import benchmark_vocabulary
+        from metanav.mapping.tsdf import check_config as check_mapping
+        from metanav.perception import check_perception
 
-        benchmark_vocabulary(config)  # a missing or empty vocabulary file fails here, once
+        vocabulary = benchmark_vocabulary(config)  # a missing or empty vocabulary file fails here, once
         if env_kind(config) == "habitat":
             from metanav.envs.habitat import import_habitat_sim
 
@@ -128,19 +167,28 @@ class DefaultFactory:
                 import_habitat_sim()
             except ImportError as exc:
                 raise ConfigError(f"eval.env=habitat (real benchmark files) needs habitat-sim: {exc}") from exc
-        if config.reasoning.backend != "offline":
-            # A missing key or URL, a dead endpoint or an unknown model fails here, once, before any
-            # episode (one listing / 1-token request). The offline backend is skipped: it would load MiniLM twice.
-            from metanav.reasoning.base import ReasoningError
-            from metanav.reasoning.openai.health import run_preflight
+        try:
+            self.make_env(config).close()  # builds no scene: that happens per episode
+            check_perception(config.perception, vocabulary)
+            check_mapping(config.mapping)
+            backend = self.make_backend(config)  # the offline backend loads MiniLM at its first call, not here
+        except (ValueError, TypeError, FileNotFoundError) as exc:
+            raise ConfigError(str(exc)) from exc
+        try:
+            if config.reasoning.backend != "offline":
+                from metanav.reasoning.base import ReasoningError
+                from metanav.reasoning.openai.health import run_preflight
 
-            backend = self.make_backend(config)
+                try:
+                    run_preflight(backend, bool(config.reasoning.allow_offline_fallback))
+                except ReasoningError as exc:
+                    raise ConfigError(str(exc)) from None
             try:
-                run_preflight(backend, bool(config.reasoning.allow_offline_fallback))
-            except ReasoningError as exc:
-                raise ConfigError(str(exc)) from None
-            finally:
-                backend.close()
+                build_agent(config, _NoDetections(), backend)
+            except (ValueError, TypeError) as exc:
+                raise ConfigError(str(exc)) from exc
+        finally:
+            backend.close()
 
     def make_env(self, config: MetaNavConfig) -> Any:
         if env_kind(config) == "embedded":
@@ -167,6 +215,48 @@ class DefaultFactory:
             config.perception, sensor_categories=env.semantic_categories(), vocabulary=benchmark_vocabulary(config)
         )
         return build_agent(config, perception, backend)
+
+
+class _NoDetections:
+    """The perception an agent is built with by :meth:`DefaultFactory.preflight` (the real one may
+    need a scene's category table or load a model; its settings are checked on their own)."""
+
+    def detect(self, observation: Any) -> list[Any]:
+        return []
+
+
+# --------------------------------------------------------------------------------------------------
+# Before anything is written: the checks the real run and --dry-run share
+# --------------------------------------------------------------------------------------------------
+
+
+def preflight_runs(
+    items: Sequence[tuple[MetaNavConfig, str | Path]],
+    *,
+    episodes: Sequence[Episode] | None = None,
+    factory: Factory | None = None,
+) -> list[Episode]:
+    """Every check a run makes before its first episode, for each ``(config, folder)``; writes nothing.
+
+    The settings (:func:`check_settings`), the folder (:func:`metanav.evaluation.run.rundir.check_run_dir`),
+    the episodes (loaded from the first config unless given, as :func:`metanav.evaluation.run.experiments.run_many`
+    shares them; :func:`check_episodes`) and what the workers build (the factory's ``preflight``, if
+    it has one: :meth:`DefaultFactory.preflight`). :func:`run_evaluation` and ``run_many`` call it
+    before they write anything, and ``--dry-run`` (:func:`metanav.evaluation.run.plan.plan_runs`)
+    calls nothing else, so a dry run fails exactly where the run would. Returns the episodes."""
+    if not items:
+        raise ConfigError("nothing to run")
+    for config, out in items:
+        check_settings(config)
+        rundir.check_run_dir(Path(out), config)
+    episode_list = list(episodes) if episodes is not None else load_episodes(items[0][0])
+    check_episodes(episode_list)
+    factory = factory if factory is not None else DefaultFactory()
+    preflight = getattr(factory, "preflight", None)
+    if callable(preflight):
+        for config, _ in items:
+            preflight(config)
+    return episode_list
 
 
 class GuardedRecorder:
@@ -421,42 +511,58 @@ def run_evaluation(
     ``label`` names the configuration in reports (default ``config.agent.name``);
     ``episodes_version`` is the code fingerprint when ``episodes`` were made (default: now).
     """
-    from metanav.evaluation.run.progress import Progress
     from metanav.evaluation.run.version import current_fingerprint
-    from metanav.evaluation.scoring.report import write_outputs
 
-    check_eval_settings(config)
     out = Path(out_dir)
+    check_settings(config)
     rundir.check_run_dir(out, config)  # a folder of another config fails before episodes are even loaded
     if episodes is None or episodes_version is None:
         episodes_version = current_fingerprint()
+    factory = factory if factory is not None else DefaultFactory()
     pool = config.eval.executor == "local" and int(config.eval.workers) > 1
-    if pool and isinstance(factory or DefaultFactory(), DefaultFactory):  # its imports overlap with the episodes'
+    if pool and isinstance(factory, DefaultFactory):  # its imports overlap with the episodes'
         threads = worker_setup.threads_per_worker(int(config.eval.workers))
         worker_setup.start_fork_server(worker_setup.preload_modules(env_kind(config), str(config.reasoning.backend)), threads)
-    episode_list = list(episodes) if episodes is not None else load_episodes(config)
-    keys = [episode_key(ep) for ep in episode_list]
-    if len(set(keys)) != len(keys):
-        dup = sorted({k for k in keys if keys.count(k) > 1})
-        raise ConfigError(f"episode keys (scene|episode id) repeat: {dup[:5]}")
-    factory = factory or DefaultFactory()
-    preflight = getattr(factory, "preflight", None)
-    if callable(preflight):
-        preflight(config)
-    rundir.prepare_run_dir(out, config)
-    log_path = out / rundir.EPISODES_FILE
-    finished = rundir.load_finished(log_path)
-    finished = {k: v for k, v in finished.items() if k in set(keys)}
-    pending = [(i, ep) for i, ep in enumerate(episode_list) if episode_key(ep) not in finished]
-    progress = Progress(len(episode_list), list(finished.values()), enabled=bool(config.eval.progress))
     try:
+        episode_list = preflight_runs([(config, out)], episodes=episodes, factory=factory)  # what --dry-run checks
+    except BaseException:
+        worker_setup.stop_fork_server()
+        raise
+    return run_checked(config, out, episode_list, factory, label=label, episodes_version=episodes_version)
+
+
+def run_checked(
+    config: MetaNavConfig,
+    out_dir: str | Path,
+    episode_list: Sequence[Episode],
+    factory: Factory,
+    *,
+    label: str | None = None,
+    episodes_version: str,
+) -> dict[str, Any]:
+    """:func:`run_evaluation` after :func:`preflight_runs` passed for ``(config, out_dir)`` on these
+    episodes: the first thing it does is write the run folder's ``config.yaml``."""
+    from metanav.evaluation.run.progress import Progress
+    from metanav.evaluation.scoring.report import write_outputs
+
+    out = Path(out_dir)
+    episode_list = list(episode_list)
+    keys = {episode_key(ep) for ep in episode_list}
+    progress = None
+    try:
+        rundir.prepare_run_dir(out, config)
+        finished = rundir.load_finished(out / rundir.EPISODES_FILE)
+        finished = {k: v for k, v in finished.items() if k in keys}
+        pending = [(i, ep) for i, ep in enumerate(episode_list) if episode_key(ep) not in finished]
+        progress = Progress(len(episode_list), list(finished.values()), enabled=bool(config.eval.progress))
         # each worker appends its episode to the log itself, before drawing its pictures
         for dicts in _executor(config)(config, str(out), factory, pending) if pending else ():
             recs = [SubtaskRecord.from_dict(d) for d in dicts]
             finished[recs[0].episode_key] = recs
             progress.update(recs)
     finally:
-        progress.close()
+        if progress is not None:
+            progress.close()
         worker_setup.stop_fork_server()  # also when nothing was pending or the run failed early
     records = sorted(
         (r for recs in finished.values() for r in recs), key=lambda r: (r.episode_index, r.subtask_index)

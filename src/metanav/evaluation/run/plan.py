@@ -1,9 +1,10 @@
 """``--dry-run``: every check a run makes before its first episode, and a sentence of what would run.
 
-It validates the flags and overrides (already done when the config was built), the output folder
-(:func:`metanav.evaluation.run.rundir.check_run_dir`), the episodes (the data files are read, or the
-embedded episodes generated in memory) and the environment and endpoints (the factory's
-``preflight``), and writes nothing.
+The checks are the run's own: :func:`metanav.evaluation.run.harness.preflight_runs`, which
+``run_evaluation`` and ``run_many`` call before they write anything — the settings, the output
+folder, the episodes (the data files are read, or the embedded episodes generated in memory) and
+what the workers build (the factory's ``preflight``: vocabulary, environment, perception files,
+reasoning endpoint, agent settings). A dry run writes nothing.
 """
 
 from __future__ import annotations
@@ -13,8 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from metanav.config import MetaNavConfig
-from metanav.evaluation.run import rundir
-from metanav.evaluation.run.harness import DefaultFactory, Factory, env_kind, load_episodes
+from metanav.evaluation.run import harness, rundir
+from metanav.evaluation.run.harness import Factory, env_kind
 from metanav.evaluation.run.runner import episode_key
 from metanav.evaluation.wording import plural
 from metanav.types import Episode
@@ -54,18 +55,13 @@ def plan_runs(
     episodes: Sequence[Episode] | None = None,
     factory: Factory | None = None,
 ) -> list[RunPlan]:
-    """Check every (label, config, folder) as the runs would, without writing; the episodes of the
-    first config are shared, as :func:`metanav.evaluation.run.experiments.run_many` shares them."""
-    for _, config, out in items:
-        rundir.check_run_dir(out, config)
-    episode_list = list(episodes) if episodes is not None else load_episodes(items[0][1])
+    """Check every (label, config, folder) as the runs would (:func:`harness.preflight_runs`, the very
+    function the runs call), without writing; the episodes of the first config are shared, as
+    :func:`metanav.evaluation.run.experiments.run_many` shares them."""
+    episode_list = harness.preflight_runs([(config, out) for _, config, out in items], episodes=episodes, factory=factory)
     keys = {episode_key(ep) for ep in episode_list}
-    factory = factory or DefaultFactory()
     plans = []
     for label, config, out in items:
-        preflight = getattr(factory, "preflight", None)
-        if callable(preflight):
-            preflight(config)
         done = rundir.read_finished(Path(out) / rundir.EPISODES_FILE)[0]
         plans.append(RunPlan(label, config, Path(out), len(episode_list), len(keys & set(done))))
     return plans

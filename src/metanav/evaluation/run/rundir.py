@@ -11,8 +11,8 @@ temporary file and ``os.replace``), and the harness re-runs everything else. A f
 never lost, a half-finished one is redone whole, and nothing is counted twice.
 
 Nothing recorded is overwritten: :func:`check_run_dir` runs before anything is written and refuses a
-folder holding finished episodes of another config, a combined ablate/sweep folder, or results no
-run of this config wrote. A folder with no finished episode is fresh (a failed start never blocks
+folder holding finished episodes of another config, a combined ablate/sweep folder, a comparison
+(``metanav compare --out``), or results no run of this config wrote. A folder with no finished episode is fresh (a failed start never blocks
 the corrected rerun), and a finished run with otherwise equal settings may grow: ``--episodes 100``
 on a 30-episode folder appends episodes 30–99 (the episode lists are prefix-stable).
 """
@@ -42,6 +42,10 @@ REPORT_FILE = "report.md"
 PICTURES_DIR = "pictures"
 # Written by ablate / sweep into their combined folder (the runs are its sub-folders).
 EXPERIMENT_FILE = "experiment.json"
+# Written by `metanav compare --out` (with compare.md and its own report.html): a comparison, not a run.
+COMPARISON_FILE = "compare.json"
+# The HTML page of a run, an experiment or a comparison (metanav.viz.html.PAGE_FILE).
+PAGE_FILE = "report.html"
 # The one result-relevant key a finished run may change: more episodes append to it (a run grows).
 GROWABLE_KEY = "eval.episodes"
 
@@ -121,7 +125,7 @@ def check_run_dir(out_dir: Path, config: MetaNavConfig) -> None:
     counts as fresh, whatever config it left), the same run (resume), and the same run with more
     episodes (it grows: the first episodes are the same ones, see :func:`load_episodes`). Refused,
     with a :class:`RunDirError` naming the folder and what to do: a file, a read-only place, a
-    combined ablate/sweep folder, finished episodes of another config (the differing keys are
+    combined ablate/sweep folder, a comparison folder of ``metanav compare``, finished episodes of another config (the differing keys are
     named), fewer episodes than are finished, and results (``report.md`` …) no run of this folder
     wrote. Writes nothing.
     """
@@ -134,12 +138,17 @@ def check_run_dir(out_dir: Path, config: MetaNavConfig) -> None:
             f"{out_dir} holds a combined ablate/sweep report ({EXPERIMENT_FILE}); its runs are the "
             "sub-folders — give one of them, or a new folder, as --out"
         )
+    if (out_dir / COMPARISON_FILE).is_file():
+        raise RunDirError(
+            f"{out_dir} holds a comparison written by metanav compare ({COMPARISON_FILE}, {PAGE_FILE}), not a run; "
+            "give the run a folder of its own with --out"
+        )
     finished = len(read_finished(out_dir / EPISODES_FILE)[0])
     path = out_dir / CONFIG_FILE
     if not path.is_file():
         if finished:
             raise RunDirError(f"{out_dir} has {EPISODES_FILE} but no {CONFIG_FILE}; refusing to mix runs — use another --out")
-        foreign = [name for name in (SUMMARY_FILE, REPORT_FILE, PICTURES_DIR) if (out_dir / name).exists()]
+        foreign = [name for name in (SUMMARY_FILE, REPORT_FILE, PAGE_FILE, PICTURES_DIR) if (out_dir / name).exists()]
         if foreign:
             raise RunDirError(
                 f"{out_dir} holds {', '.join(foreign)} but no {CONFIG_FILE}: results this run did not write "

@@ -93,6 +93,12 @@ def _nav_outcome(
     return {"success": bool(success), "spl": float(spl)}
 
 
+def check_run_settings(config: Any) -> None:
+    """The runner's own settings (``ValueError``): the harness checks them before a run writes anything."""
+    if int(config.agent.max_steps) <= 0:
+        raise ValueError(f"agent.max_steps must be positive, got {config.agent.max_steps}")
+
+
 def run_episode(
     env: Environment,
     agent: NavigationAgent,
@@ -110,8 +116,7 @@ def run_episode(
     """
     if not episode.subtasks:
         raise ValueError(f"episode {episode.episode_id!r} of {episode.scene_id!r} has no subtasks")
-    if int(config.agent.max_steps) <= 0:
-        raise ValueError(f"agent.max_steps must be positive, got {config.agent.max_steps}")
+    check_run_settings(config)
     max_steps = protocols.run_protocol(config).step_budget(int(config.agent.max_steps))
     env.load_episode(episode)
     evidence = FailureEvidence.for_env(env, config)  # harness-side: why a subtask failed
