@@ -5,19 +5,10 @@ from __future__ import annotations
 
 import evalfakes as F
 import pytest
+from cli_runner import run_cli as _run
 
-from metanav.cli import main
 from metanav.config import from_yaml, load_config
 from metanav.evaluation.run.harness import run_evaluation
-
-
-def _run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:  # argparse rejects choices itself
-        rc = int(exc.code)
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def test_unknown_benchmark(capsys):

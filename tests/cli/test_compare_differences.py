@@ -6,21 +6,12 @@ from __future__ import annotations
 import json
 
 import evalfakes as F
+from cli_runner import run_cli as _run
 
-from metanav.cli import main
 from metanav.config import load_config
 from metanav.evaluation.run.harness import run_evaluation
 
 FLAGS = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
-
-
-def _run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:
-        rc = int(exc.code)
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def _two_runs(tmp_path):

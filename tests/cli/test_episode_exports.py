@@ -8,22 +8,13 @@ import hashlib
 
 import evalfakes as F
 import trimesh
+from cli_runner import run_cli as _run
 
-from metanav.cli import main
 from metanav.config import load_config
 from metanav.evaluation.run.harness import run_evaluation
 from metanav.evaluation.scoring.episode_table import house_seed
 
 FLAGS = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
-
-
-def _run(capsys, *argv: str) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:
-        rc = int(exc.code)
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def _md5(path) -> str:

@@ -217,6 +217,9 @@ def resolve_files(
     auto_subset: Path | None = None
     if p.is_dir():
         p, auto_subset, _ = _find_in_folder(p)
+    elif p.is_file() and not is_json_file(p):
+        raise DatasetFormatError(str(p), f"not an A-EQA questions file: expected a .json file such as "
+                                 f"aeqa_questions-184.json (3D-Mem) or {OPENEQA_FILE} (OpenEQA)")
     elif not is_json_file(p):
         raise FileNotFoundError(f"A-EQA file not found: {p}")
     if subset is None and auto_subset is None and p.name == OPENEQA_FILE and (p.parent / OPENEQA_SUBSET_FILE).is_file():

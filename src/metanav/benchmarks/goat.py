@@ -249,6 +249,9 @@ def goat_files(path: str | os.PathLike[str]) -> list[Path]:
         return [p]
     if not p.exists():
         raise FileNotFoundError(f"GOAT-Bench path not found: {p}")
+    if p.is_file():
+        raise DatasetFormatError(str(p), "not a GOAT-Bench content file: expected <scene>.json.gz or .json "
+                                 "(e.g. goat_bench/hm3d/v1/val_unseen/content/<scene>.json.gz) or a split folder")
     if p.is_dir():
         folder = p / "content" if (p / "content").is_dir() else p
         files = json_files_in(folder)

@@ -115,6 +115,9 @@ def _resolve(path: Path, split: str | None) -> list[tuple[str, Path]]:
     """(split name, folder or file) pairs that ``path`` and ``split`` name."""
     if is_json_file(path):
         return [(split or path.name.split(".")[0], path)]
+    if path.is_file():
+        raise DatasetFormatError(str(path), "not an HM3D-OVON split file: expected <split>.json.gz or .json, "
+                                 "or a split folder (e.g. hm3d-ovon/val_seen)")
     if not path.is_dir():
         parts = SPLIT_PARTS.get(path.name, ())
         if parts and all(_is_split_folder(path.parent / part) for part in parts):
@@ -126,8 +129,13 @@ def _resolve(path: Path, split: str | None) -> list[tuple[str, Path]]:
     if split is None:
         if len(present) == 1:
             return [(present[0], path / present[0])]
+        if not present:
+            raise FileNotFoundError(
+                f"{path} holds no HM3D-OVON split (a folder with content/<scene>.json.gz, or a <split>.json.gz "
+                "file); expected e.g. hm3d-ovon/val_seen")
         raise FileNotFoundError(
-            f"{path} holds several HM3D-OVON splits ({', '.join(present) or 'none found'}); choose one with split="
+            f"{path} holds several HM3D-OVON splits ({', '.join(present)}): give one split's folder "
+            f"(e.g. {path / present[0]}), or --split NAME to dataset-info"
         )
     if _is_split_folder(path / split):
         return [(split, path / split)]
