@@ -9,7 +9,7 @@ import evalfakes as F
 
 from metanav.cli import main
 from metanav.config import load_config
-from metanav.evaluation.run import experiments, harness
+from metanav.evaluation.run import harness
 from metanav.evaluation.run.harness import run_evaluation
 from metanav.evaluation.run.progress import Progress
 
@@ -38,8 +38,7 @@ def test_quiet_turns_progress_off(capsys, tmp_path, monkeypatch):
         assert rc == 0 and "progress: true" not in out and "progress: false" in out, command
         assert not (tmp_path / command).exists()
     episodes = F.make_goat_episodes(1)
-    for module in (harness, experiments):  # the command line on the fake world
-        monkeypatch.setattr(module, "load_episodes", lambda config: episodes)
+    monkeypatch.setattr(harness, "load_episodes", lambda config: episodes)  # the command line on the fake world
     monkeypatch.setattr(harness, "DefaultFactory", F.FakeFactory)
     rc = main(["ablate", "--variants", "metanav,no-reflection", "--episodes", "1", "--quiet", "--out", str(tmp_path / "a"),
                "eval.pictures=0", "eval.videos=0", "eval.plots=false"])
