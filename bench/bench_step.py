@@ -1,5 +1,5 @@
 """Cost of one default-preset step (embedded GOAT, 320² views) now and at the reference commit, the
-speed-up of 2 local workers over 1, and each worker's start-up (issue 13).
+speed-up of 2 local workers over 1, and each worker's start-up.
 
 1. **Per step, now vs reference.** The same episodes run once with this checkout's code and once
    with the reference checkout's (``--reference``, default ``/tmp/metanav-ref``), each in a fresh

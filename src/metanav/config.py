@@ -43,7 +43,7 @@ class MetaNavConfig:
     agent: AgentConfig = field(default_factory=AgentConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     env: EnvConfig = field(default_factory=EnvConfig)  # how moves are executed (env.motion)
-    habitat: HabitatConfig = field(default_factory=HabitatConfig)  # habitat-sim env only (issue 7)
+    habitat: HabitatConfig = field(default_factory=HabitatConfig)  # habitat-sim env only
 
 
 class ConfigError(ValueError):

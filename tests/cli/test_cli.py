@@ -93,7 +93,7 @@ def test_openai_without_key_fails_before_any_episode(capsys, tmp_path, monkeypat
 
 
 # ----------------------------------------------------------------------------------------------
-# The command line feels like the field's tools (issue 14)
+# The command line feels like the field's tools
 # ----------------------------------------------------------------------------------------------
 
 

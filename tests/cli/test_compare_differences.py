@@ -1,4 +1,4 @@
-"""Issue 30 item 4: compare names the settings its runs differ in, takes a folder as --reference,
+"""Compare names the settings its runs differ in, takes a folder as --reference,
 and pairs runs of different episode counts on the episodes they share."""
 
 from __future__ import annotations

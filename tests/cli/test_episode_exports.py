@@ -1,4 +1,4 @@
-"""Issue 30 item 10: a per-episode table beside the JSONL, named episodes (``--episode-ids``),
+"""A per-episode table beside the JSONL, named episodes (``--episode-ids``),
 the house seed of an episode, and export-scene's named GLB nodes and refusal to overwrite."""
 
 from __future__ import annotations

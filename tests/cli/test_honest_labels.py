@@ -1,4 +1,4 @@
-"""Issue 30 item 11: names that say what a number is — redundancy of successes, the offline scorer's
+"""Names that say what a number is — redundancy of successes, the offline scorer's
 latency, gt perception's known limit — demo's run page, and "1 episode" on sensitivity plots."""
 
 from __future__ import annotations

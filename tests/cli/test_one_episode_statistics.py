@@ -1,4 +1,4 @@
-"""Issue 30 item 7: a number from one episode is printed without an interval, a Δ from one paired
+"""A number from one episode is printed without an interval, a Δ from one paired
 episode gets no shown / not-shown verdict, and the ≥ 2-episode rule is printed where users read."""
 
 from __future__ import annotations

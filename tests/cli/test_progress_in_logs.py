@@ -1,4 +1,4 @@
-"""Issue 30 item 9: progress written to a log file is plain lines at a bounded rate (no tqdm
+"""Progress written to a log file is plain lines at a bounded rate (no tqdm
 carriage returns), and ``--quiet`` turns every kind of progress off."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """A run can grow: more ``--episodes`` on a finished folder appends the new ones, and the result is
-record for record the run that asked for all of them at once (issue 13).
+record for record the run that asked for all of them at once.
 
 The embedded episode lists are prefix-stable (the first N of N+k generated are the N generated), and
 each episode is seeded by its index, so 3 episodes grown to 5 equal 5 run in one go — with the real

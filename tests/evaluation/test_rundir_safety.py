@@ -1,4 +1,4 @@
-"""Nothing lost, nothing overwritten; errors a person can read (issue 11, parts 4 and 5).
+"""Nothing lost, nothing overwritten; errors a person can read.
 
 Every refusal is checked the same way: the command exits non-zero with one line on stderr that names
 the folder, and every file in the folder has the md5 it had before.

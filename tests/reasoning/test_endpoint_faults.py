@@ -1,4 +1,4 @@
-"""A hostile endpoint cannot poison or stall the OpenAI backend (issue 11, parts 1–3).
+"""A hostile endpoint cannot poison or stall the OpenAI backend.
 
 Against the local fault server (127.0.0.1, tests/reasoning/conftest.py): invalid Unicode, cut-off
 bodies, HTTP 200 error objects, unasked event streams, 2 MB answers, dead ports. Speed claims are

@@ -1,4 +1,4 @@
-"""The offline backend embeds all texts of one request in one model call (issue 13): same scores as
+"""The offline backend embeds all texts of one request in one model call: same scores as
 one call per frontier, fewer calls."""
 
 from __future__ import annotations

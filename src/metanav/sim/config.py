@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 @dataclass
 class SimConfig:
-    # Number of typed rooms besides the hallways (issue 2: 4–12). With rooms of 3.2–6 m this gives
+    # Number of typed rooms besides the hallways (4–12). With rooms of 3.2–6 m this gives
     # houses of roughly 80–300 m² (DESIGN §6), so most goals are out of sight from the start.
     min_rooms: int = 4
     max_rooms: int = 12
