@@ -15,6 +15,6 @@ def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, s
     try:
         rc = main(list(argv))
     except SystemExit as exc:  # argparse rejects choices itself
-        rc = int(exc.code)
+        rc = int(exc.code or 0)
     out, err = capsys.readouterr()
     return rc, out, err

@@ -6,7 +6,6 @@ more workers than cores, abbreviated flags)."""
 from __future__ import annotations
 
 import argparse
-import hashlib
 import http.client
 import socket
 import threading
@@ -14,48 +13,20 @@ from pathlib import Path
 
 import evalfakes as F
 import pytest
+from cli_runner import run_cli
+from runfolder_helpers import QUIET, md5s, use_fake_stack
+from runfolder_helpers import one_line_error as one_line
 
-from metanav.cli import build_parser, main
+from metanav.cli import build_parser
 from metanav.config import ConfigError, from_yaml, load_config
 from metanav.evaluation.run import harness, rundir
 from metanav.evaluation.run.harness import run_evaluation
-
-QUIET = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
-
-
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:  # argparse's own usage errors
-        rc = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def one_line(err: str) -> str:
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    return lines[0]
-
-
-def md5s(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.md5(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 @pytest.fixture
 def fake_stack(monkeypatch: pytest.MonkeyPatch) -> list:
     """The command line runs the fake world: three fake episodes and the stand-in agent."""
-    episodes = F.make_goat_episodes(3)
-    monkeypatch.setattr(harness, "load_episodes", lambda config: episodes[: int(config.eval.episodes)])
-    monkeypatch.setattr(harness, "DefaultFactory", F.FakeFactory)
-    return episodes
-
-
-def finished_run(out: Path, *overrides: str, n: int = 2) -> None:
-    config = load_config("fast", "metanav", [*QUIET, f"eval.episodes={n}", *overrides])
-    run_evaluation(config, out, episodes=F.make_goat_episodes(n), factory=F.FakeFactory())
+    return use_fake_stack(monkeypatch)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -7,12 +7,12 @@ the folder, and every file in the folder has the md5 it had before.
 from __future__ import annotations
 
 import errno
-import hashlib
 import os
-from pathlib import Path
 
 import evalfakes as F
 import pytest
+from cli_runner import run_cli
+from runfolder_helpers import QUIET, finished_run, md5s, one_line_error, use_fake_stack
 
 from metanav.cli import main
 from metanav.commands.demo import demo_config
@@ -21,45 +21,11 @@ from metanav.evaluation.run import harness, rundir
 from metanav.evaluation.run.experiments import ABLATION_VARIANTS, run_many, write_combined
 from metanav.evaluation.run.harness import run_evaluation
 
-QUIET = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
-
-
-def md5s(folder: Path) -> dict[str, str]:
-    """md5 of every file under ``folder`` (relative path -> digest); the folder's whole content."""
-    return {
-        str(p.relative_to(folder)): hashlib.md5(p.read_bytes()).hexdigest()
-        for p in sorted(folder.rglob("*")) if p.is_file()
-    }
-
-
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    try:
-        rc = main(list(argv))
-    except SystemExit as exc:
-        rc = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return rc, out, err
-
-
-def one_line_error(err: str) -> str:
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    return lines[0]
-
 
 @pytest.fixture
 def fake_stack(monkeypatch: pytest.MonkeyPatch) -> list:
     """The command line runs the fake world: three fake episodes and the stand-in agent."""
-    episodes = F.make_goat_episodes(3)
-    monkeypatch.setattr(harness, "load_episodes", lambda config: episodes[: int(config.eval.episodes)])
-    monkeypatch.setattr(harness, "DefaultFactory", F.FakeFactory)
-    return episodes
-
-
-def finished_run(out: Path, *overrides: str, n: int = 2) -> None:
-    config = load_config("fast", "metanav", [*QUIET, f"eval.episodes={n}", *overrides])
-    run_evaluation(config, out, episodes=F.make_goat_episodes(n), factory=F.FakeFactory())
+    return use_fake_stack(monkeypatch)
 
 
 # ----------------------------------------------------------------------------------------------
