@@ -163,3 +163,32 @@ def test_every_reasoning_layer_is_walked():
     layers = {_implementation(m) for m, _ in _reasoning_modules()}
     assert layers == {None, *REASONING_IMPLEMENTATIONS}
     assert FACTORY_MODULE in {m for m, _ in _reasoning_modules()}
+
+
+# Outside the simulator itself, only the environment adapter (metanav.envs) may import it: the
+# harness, reports and commands read scene ids and houses through metanav.envs.embedded, so nothing
+# else can come to depend on the generator.
+SIM_OWNERS = ("metanav.sim", "metanav.envs")
+
+
+def _outside_sim_modules() -> list[tuple[str, Path]]:
+    out = []
+    for path in sorted(ROOT.rglob("*.py")):
+        module = ".".join(path.relative_to(ROOT.parent).with_suffix("").parts)
+        if not any(_under(module, owner) for owner in SIM_OWNERS):
+            out.append((module, path))
+    return out
+
+
+def test_the_sim_walk_finds_a_lazy_simulator_import():
+    names = [n for _, n in imported_names(ast.parse("def f():\n    from metanav.sim.house import House\n"),
+                                          "metanav.evaluation.scoring.table")]
+    assert any(_under(n, "metanav.sim") for n in names)
+    assert {m for m, _ in _outside_sim_modules()} >= {"metanav.evaluation.run.harness", "metanav.commands.demo"}
+
+
+@pytest.mark.parametrize("module, path", _outside_sim_modules(), ids=lambda v: v if isinstance(v, str) else "")
+def test_only_the_environments_import_the_simulator(module: str, path: Path):
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    bad = [f"line {line}: {name}" for line, name in imported_names(tree, module) if _under(name, "metanav.sim")]
+    assert not bad, f"{module} imports the simulator (go through metanav.envs): {', '.join(bad)}"

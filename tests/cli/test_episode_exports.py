@@ -11,8 +11,8 @@ import trimesh
 from cli_runner import run_cli as _run
 
 from metanav.config import load_config
+from metanav.envs.embedded import house_seed
 from metanav.evaluation.run.harness import run_evaluation
-from metanav.evaluation.scoring.episode_table import house_seed
 
 FLAGS = ["eval.progress=false", "eval.pictures=0", "eval.videos=0", "eval.plots=false", "eval.bootstrap_samples=20"]
 

@@ -17,7 +17,6 @@ in it is written.
 from __future__ import annotations
 
 import argparse
-import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -42,11 +41,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="goals in the episode; GOAT-Bench has 5-10, 3 keeps the demo short (default: 3)")
     parser.add_argument("--print-config", action="store_true", help="print the resolved config (YAML) and exit")
     parser.add_argument("overrides", nargs="*", metavar="key=value", help="config overrides applied last, e.g. agent.max_steps=30")
-
-
-def _house_seed(scene_id: str) -> int | None:
-    match = re.search(r"seed-(\d+)", scene_id)
-    return int(match.group(1)) if match else None
 
 
 def _print_result(summary: dict, records: list, out: Path, scene_files: list[Path]) -> None:
@@ -91,7 +85,7 @@ def demo_config(preset: str, agent: str, seed: int, subtasks: int, overrides: Se
 
 def run(args: argparse.Namespace) -> int:
     from metanav.commands.options import interrupted, print_configs
-    from metanav.envs.embedded import write_scene_pictures
+    from metanav.envs.embedded import house_seed, write_scene_pictures
     from metanav.evaluation.run.harness import load_episodes, run_evaluation
     from metanav.evaluation.run.optional_outputs import OutputGuard
     from metanav.evaluation.run.rundir import EPISODES_FILE, check_out_path, check_run_dir, load_finished
@@ -109,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     check_out_path(out)
     check_run_dir(out / "run", config)
     episodes = load_episodes(config)
-    house = _house_seed(episodes[0].scene_id)
+    house = house_seed(episodes[0].scene_id)
     # the house's pictures are optional: one that fails is a warning line, the episode still runs
     scene_files = (OutputGuard().attempt("scene pictures", write_scene_pictures, out / "scene", house, config)
                    if house is not None else None) or []

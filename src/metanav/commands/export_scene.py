@@ -31,10 +31,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def house_seed(args: argparse.Namespace) -> int:
     """The seed ``--seed`` or ``--scene`` names (0 when neither)."""
-    from metanav.sim.house import seed_from_scene_id
+    from metanav.envs.embedded import house_seed as seed_of_scene
 
     if args.scene is not None:
-        return seed_from_scene_id(args.scene)  # a ValueError naming the expected form
+        seed = seed_of_scene(args.scene)
+        if seed is None:
+            raise ValueError(f"not an embedded scene id: {args.scene!r} (expected 'embedded/seed-<digits>')")
+        return seed
     seed = 0 if args.seed is None else args.seed
     if seed < 0:
         raise ValueError(f"--seed must be non-negative, got {seed}")

@@ -49,6 +49,15 @@ __all__ = [
 ]
 
 
+def house_seed(scene_id: str) -> int | None:
+    """The house seed of an embedded scene id (``embedded/seed-00042`` → 42); None for any other scene
+    (a real benchmark's). The harness, reports and commands read it here, never from the simulator."""
+    try:
+        return seed_from_scene_id(str(scene_id))
+    except ValueError:
+        return None
+
+
 def embedded_vocabulary() -> list[str]:
     """The embedded benchmark's category set: every category its generator can place, in every house
     alike (perception gets this, never the categories of the house being run)."""

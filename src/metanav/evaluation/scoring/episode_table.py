@@ -24,16 +24,6 @@ COLUMNS = ("episode_key", "episode_index", "scene_id", "episode_id", "house_seed
            "success_rate", "mean_spl", "mean_llm_match", "steps", "calls", "wall_s")
 
 
-def house_seed(scene_id: str) -> int | None:
-    """The house seed of an embedded scene id (``embedded/seed-00042`` → 42); None for real scenes."""
-    from metanav.sim.house import seed_from_scene_id
-
-    try:
-        return seed_from_scene_id(scene_id)
-    except ValueError:
-        return None
-
-
 def _mean(values: list[float | None]) -> float | None:
     kept = [float(v) for v in values if v is not None]
     return sum(kept) / len(kept) if kept else None
@@ -41,6 +31,8 @@ def _mean(values: list[float | None]) -> float | None:
 
 def episode_row(records: Sequence[SubtaskRecord]) -> dict[str, Any]:
     """The table row of one episode's subtask records."""
+    from metanav.envs.embedded import house_seed  # the embedded scene-id format belongs to the environment
+
     first = records[0]
     judged = [r.success for r in records if r.success is not None]
     return {
